@@ -1,0 +1,3 @@
+"""wbc: task-based whole-body control of humanoid robots."""
+
+__version__ = "0.1.0"

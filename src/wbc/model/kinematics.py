@@ -1,0 +1,155 @@
+"""Kinematics in the reference-foot frame: everything the controller regulates, for one ``q``.
+
+The reference frame is the sole frame of the reference foot (left by default, switchable):
+origin at the sole centre, x forward, z up. With ``p``, ``R`` world placements and ``J``
+world-aligned Jacobians (LOCAL_WORLD_ALIGNED: linear velocity of the frame origin, angular
+velocity, both in world axes), a point ``x`` and a frame ``F`` in the reference frame ``L`` are
+
+    x_L = R_Lᵀ (x − p_L)                     J_x,L = R_Lᵀ (J_x − J_v,L + [x − p_L]× J_ω,L)
+    R_LF = R_Lᵀ R_F                          J_ω,LF = R_Lᵀ (J_ω,F − J_ω,L)
+
+so the floating base drops out and only the joint columns are kept. One ``update(q)`` runs
+Pinocchio's kinematics once (joint placements, joint Jacobians, CoM and its Jacobian); every
+query after it is a few small products, cached until the next update.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from wbc.exceptions import WbcError
+from wbc.model.robot import SIDES, RobotModel
+from wbc.model.so3 import skew
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class Kinematics:
+    """Per-tick kinematic quantities of a robot, expressed in the reference sole frame."""
+
+    def __init__(self, robot: RobotModel, reference_foot: str = "left"):
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self._q_full = pin.neutral(robot.model)
+        self.q = np.zeros(robot.n)
+        self._sole_id = {side: robot.frame_id(robot.feet[side].sole_frame) for side in SIDES}
+        self._jacobians: dict[int, np.ndarray] = {}
+        self._poses: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._updated = False
+        self.set_reference_foot(reference_foot)
+
+    @property
+    def reference_foot(self) -> str:
+        """``"left"`` or ``"right"``: the foot whose sole frame everything is expressed in."""
+        return self._ref
+
+    @property
+    def other_foot(self) -> str:
+        """The foot that is not the reference."""
+        return "right" if self._ref == "left" else "left"
+
+    def set_reference_foot(self, side: str) -> None:
+        """Switch the reference foot (``"left"`` or ``"right"``)."""
+        if side not in SIDES:
+            raise WbcError(f"reference foot must be 'left' or 'right', got {side!r}")
+        self._ref = side
+        self._ref_id = self._sole_id[side]
+        self._jacobians.clear()
+        self._poses.clear()
+        if self._updated:
+            self._cache_reference()
+
+    def update(self, q: np.ndarray) -> None:
+        """Run the kinematics for joint vector ``q`` [rad], shape (n,)."""
+        self.q[:] = self.robot.check_q(q)
+        self._q_full[7:] = self.q
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, self._q_full)
+        pin.updateFramePlacements(model, data)
+        pin.jacobianCenterOfMass(model, data, False)
+        self._jacobians.clear()
+        self._poses.clear()
+        self._updated = True
+        self._cache_reference()
+
+    def _cache_reference(self) -> None:
+        oMref = self.data.oMf[self._ref_id]
+        self._R_ref = oMref.rotation.copy()
+        self._p_ref = oMref.translation.copy()
+        self._Rt_ref = self._R_ref.T.copy()
+        J = pin.getFrameJacobian(self.model, self.data, self._ref_id, _LWA)
+        self._Jv_ref = J[:3, 6:].copy()
+        self._Jw_ref = J[3:, 6:].copy()
+        com = self.data.com[0]
+        self._com = self._Rt_ref @ (com - self._p_ref)
+        Jc = self.data.Jcom[:, 6:]
+        self._Jcom = self._Rt_ref @ (Jc - self._Jv_ref + skew(com - self._p_ref) @ self._Jw_ref)
+
+    def _check_updated(self) -> None:
+        if not self._updated:
+            raise WbcError("Kinematics.update(q) must be called before querying kinematics")
+
+    def frame_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Pose of a named frame in the reference sole frame: ``(R (3, 3), p (3,) [m])``."""
+        self._check_updated()
+        fid = self.robot.frame_id(name)
+        pose = self._poses.get(fid)
+        if pose is None:
+            oMf = self.data.oMf[fid]
+            pose = (self._Rt_ref @ oMf.rotation, self._Rt_ref @ (oMf.translation - self._p_ref))
+            self._poses[fid] = pose
+        return pose
+
+    def frame_jacobian(self, name: str) -> np.ndarray:
+        """Jacobian (6, n) of a named frame relative to the reference sole, in its axes.
+
+        Rows 0-2: velocity of the frame origin [m/rad]; rows 3-5: angular velocity [1].
+        """
+        self._check_updated()
+        fid = self.robot.frame_id(name)
+        J = self._jacobians.get(fid)
+        if J is None:
+            Jw = pin.getFrameJacobian(self.model, self.data, fid, _LWA)
+            p = self.data.oMf[fid].translation
+            J = np.empty((6, self.robot.n))
+            J[:3] = self._Rt_ref @ (
+                Jw[:3, 6:] - self._Jv_ref + skew(p - self._p_ref) @ self._Jw_ref
+            )
+            J[3:] = self._Rt_ref @ (Jw[3:, 6:] - self._Jw_ref)
+            self._jacobians[fid] = J
+        return J
+
+    def sole_pose(self, side: str) -> tuple[np.ndarray, np.ndarray]:
+        """Pose of a sole frame (``"left"``/``"right"``) in the reference sole frame."""
+        return self.frame_pose(self.robot.feet[side].sole_frame)
+
+    def relative_foot_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pose ``(R_rel, p_rel)`` of the other foot's sole in the reference sole frame."""
+        return self.sole_pose(self.other_foot)
+
+    def relative_foot_jacobian(self) -> np.ndarray:
+        """Jacobian (6, n) of the other sole relative to the reference sole, in its axes."""
+        return self.frame_jacobian(self.robot.feet[self.other_foot].sole_frame)
+
+    def com(self) -> np.ndarray:
+        """Whole-body centre of mass in the reference sole frame [m], shape (3,)."""
+        self._check_updated()
+        return self._com
+
+    def com_jacobian(self) -> np.ndarray:
+        """Jacobian (3, n) of the CoM relative to the reference sole, in its axes [m/rad]."""
+        self._check_updated()
+        return self._Jcom
+
+    def world_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Pose of a frame in the model's world frame (base at the identity): for checks."""
+        self._check_updated()
+        oMf = self.data.oMf[self.robot.frame_id(name)]
+        return oMf.rotation.copy(), oMf.translation.copy()
+
+    def world_com(self) -> np.ndarray:
+        """CoM in the model's world frame (base at the identity) [m]."""
+        self._check_updated()
+        return self.data.com[0].copy()

@@ -1,0 +1,276 @@
+"""ZMP of each foot from its sole force sensors, and the weighted ZMP error of both feet.
+
+Per foot, with normal forces ``f_i ≥ 0`` [N] at sensor positions ``s_i`` [m] (sole frame, x
+forward, y left, origin at the sole centre): ``ZMP = Σ f_i s_i / Σ f_i``, ``W = Σ f_i``. The
+error of a foot, ``dZMP = (0, 0) − ZMP``, is rotated into the reference-foot frame and the two
+are blended with ``α = W_L / (W_L + W_R)`` over the feet that are usable (see `ZmpEstimator`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from operator import mul
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from wbc.exceptions import InvalidGain, SensorError
+
+__all__ = ["HOAP3_SENSOR_XY", "ZmpEstimator", "ZmpMeasurement", "zmp_from_forces"]
+
+HOAP3_SENSOR_XY: np.ndarray = np.array(
+    [[0.0415, -0.0235], [0.0415, 0.0235], [-0.0415, -0.0235], [-0.0415, 0.0235]]
+)
+"""HOAP-3 force-sensor positions [m] about the sole centre (same for both feet), in channel
+order ch0 right-front, ch1 left-front, ch2 right-back, ch3 left-back (right/left within the
+foot). Read-only."""
+HOAP3_SENSOR_XY.flags.writeable = False
+
+_ABSURD_FORCE = 1e300
+"""Readings above this [N] are over_range even without `max_force` (keeps sums finite)."""
+
+_ZERO2 = np.zeros(2)
+_ZERO2.flags.writeable = False
+
+
+def _positions(positions: ArrayLike, name: str) -> np.ndarray:
+    """Validate sensor positions as a finite (k, 2) float array with k ≥ 3; a read-only copy."""
+    p = np.array(positions, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 3:
+        raise SensorError(f"{name}: expected shape (k, 2) with k >= 3, got {p.shape}")
+    if not np.isfinite(p).all():
+        raise SensorError(f"{name}: sensor positions must be finite")
+    p.flags.writeable = False
+    return p
+
+
+def _forces(forces: ArrayLike, k: int, name: str) -> np.ndarray:
+    """Return `forces` as a float array, raising `SensorError` unless its shape is (k,)."""
+    f = np.asarray(forces, dtype=float)
+    if f.shape != (k,):
+        raise SensorError(f"{name}: expected shape ({k},), got {f.shape}")
+    return f
+
+
+def _rotation(R: ArrayLike | None, name: str) -> tuple[float, float, float, float] | None:
+    """Entries (r00, r01, r10, r11) of a 3×3 rotation's x-y block, or None for the identity.
+
+    Rotating [dx, dy, 0] and keeping x, y is applying this block. Raises `SensorError` on a
+    wrong shape or a non-finite block.
+    """
+    if R is None:
+        return None
+    m = np.asarray(R, dtype=float)
+    if m.shape != (3, 3):
+        raise SensorError(f"{name}: expected shape (3, 3), got {m.shape}")
+    r00, r01 = m[0, :2].tolist()
+    r10, r11 = m[1, :2].tolist()
+    if not math.isfinite(r00 + r01 + r10 + r11):
+        raise SensorError(f"{name}: rotation must be finite")
+    return r00, r01, r10, r11
+
+
+def _threshold(value: float, name: str, strict: bool) -> float:
+    """A finite threshold [N], > 0 if `strict` else ≥ 0; raises `InvalidGain` otherwise."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise InvalidGain(f"{name} must be a number [N], got {value!r}") from exc
+    if not math.isfinite(v) or v < 0.0 or (strict and v == 0.0):
+        bound = "> 0" if strict else ">= 0"
+        raise InvalidGain(f"{name} must be finite and {bound} [N], got {value!r}")
+    return v
+
+
+def zmp_from_forces(forces: ArrayLike, positions: ArrayLike) -> tuple[np.ndarray, float]:
+    """Centre of pressure ``Σ f_i s_i / Σ f_i`` [m] and total force ``Σ f_i`` [N].
+
+    forces: (k,) normal forces [N]; positions: (k, 2) sensor positions [m], k ≥ 3. No checks on
+    the values: when the total is not > 0 the ZMP is undefined and (0, 0) is returned.
+    Raises `SensorError` on wrong shapes.
+    """
+    p = _positions(positions, "positions")
+    f = _forces(forces, p.shape[0], "forces")
+    total = float(f.sum())
+    if not total > 0.0:
+        return np.zeros(2), total
+    return (f @ p) / total, total
+
+
+@dataclass(frozen=True, slots=True)
+class ZmpMeasurement:
+    """One ZMP sample of both feet (arrays are read-only).
+
+    zmp_left, zmp_right: (2,) ZMP [m] of each foot in its own sole frame, (0, 0) when not valid.
+    left_valid, right_valid: the foot is loaded (W ≥ min_load) and its sensors are not faulty.
+    w_left, w_right: total normal force [N] of the foot (clipped readings; 0 for a faulty foot).
+    alpha: weight of the left foot's error ∈ [0, 1] (1 or 0 with one valid foot; 0.5, unused,
+    with none). error: (2,) weighted ZMP error ``α dZMP_L + (1 − α) dZMP_R`` [m] in the
+    reference-foot frame, zeros when `valid` is False. valid: a ZMP term exists.
+    status: "ok" (both feet used), "single_support_left" / "single_support_right" (the other
+    foot is unloaded), "right_faulted" / "left_faulted" (only the other foot is used because
+    this one's sensors are faulty), "no_contact" (no foot loaded, no fault) or "sensor_fault"
+    (no foot usable and at least one faulty). faults: e.g. ("left:nan", "right:negative");
+    kinds are nan, inf (either sign), negative (finite, below −negative_tolerance) and
+    over_range (finite, above max_force).
+    """
+
+    zmp_left: np.ndarray
+    zmp_right: np.ndarray
+    left_valid: bool
+    right_valid: bool
+    w_left: float
+    w_right: float
+    alpha: float
+    error: np.ndarray
+    valid: bool
+    status: str
+    faults: tuple[str, ...]
+
+
+class ZmpEstimator:
+    """ZMP of each foot and their weighted error, robust to lifted feet and faulty sensors.
+
+    left_sensor_xy, right_sensor_xy: (k, 2) sensor positions [m] in each sole frame about the
+    sole centre (k ≥ 3; e.g. `HOAP3_SENSOR_XY`). min_load [N] (> 0): a foot with less total
+    force has no defined ZMP and drops out. negative_tolerance [N] (≥ 0): readings in
+    [−tol, 0) are clipped to 0, lower ones are faults. max_force [N] (> 0) or None: readings
+    above it are faults (without it, only absurd readings > 1e300 N are). Any NaN, inf, too
+    negative or over-range reading drops the whole foot and is reported in
+    `ZmpMeasurement.faults`; faults are never raised. Raises `SensorError` for bad positions
+    and `InvalidGain` for bad thresholds.
+    """
+
+    __slots__ = (
+        "_k_l", "_k_r", "_limit", "_pos_l", "_pos_r", "_px_l", "_px_r", "_py_l", "_py_r",
+        "max_force", "min_load", "negative_tolerance",
+    )
+
+    def __init__(
+        self,
+        left_sensor_xy: ArrayLike,
+        right_sensor_xy: ArrayLike,
+        min_load: float = 2.0,
+        negative_tolerance: float = 0.5,
+        max_force: float | None = None,
+    ) -> None:
+        self._pos_l = _positions(left_sensor_xy, "left_sensor_xy")
+        self._pos_r = _positions(right_sensor_xy, "right_sensor_xy")
+        self.min_load = _threshold(min_load, "min_load", strict=True)
+        self.negative_tolerance = _threshold(negative_tolerance, "negative_tolerance", False)
+        self.max_force = None if max_force is None else _threshold(max_force, "max_force", True)
+        self._limit = _ABSURD_FORCE if self.max_force is None else self.max_force
+        self._k_l, self._k_r = self._pos_l.shape[0], self._pos_r.shape[0]
+        self._px_l, self._py_l = self._pos_l[:, 0].tolist(), self._pos_l[:, 1].tolist()
+        self._px_r, self._py_r = self._pos_r[:, 0].tolist(), self._pos_r[:, 1].tolist()
+
+    @property
+    def left_sensor_xy(self) -> np.ndarray:
+        """(k, 2) left sensor positions [m] (read-only)."""
+        return self._pos_l
+
+    @property
+    def right_sensor_xy(self) -> np.ndarray:
+        """(k, 2) right sensor positions [m] (read-only)."""
+        return self._pos_r
+
+    def _faults(self, f: np.ndarray, side: str) -> list[str]:
+        """Fault codes of one foot's readings (empty when usable); warning-free on NaN/inf."""
+        faults = []
+        finite = np.isfinite(f)
+        if np.isnan(f).any():
+            faults.append(f"{side}:nan")
+        if np.isinf(f).any():
+            faults.append(f"{side}:inf")
+        if (finite & (f < -self.negative_tolerance)).any():
+            faults.append(f"{side}:negative")
+        if (finite & (f > self._limit)).any():
+            faults.append(f"{side}:over_range")
+        return faults
+
+    def _foot(
+        self, f: np.ndarray, px: list[float], py: list[float], side: str, faults: list[str]
+    ) -> tuple[float, float, float, bool]:
+        """(ZMP x [m], ZMP y [m], W [N], valid) of one foot; appends its fault codes to `faults`.
+
+        Plain float arithmetic: for k = 4 it is several times cheaper than numpy calls.
+        """
+        vals = f.tolist()
+        total = sum(vals)  # finite iff no NaN/inf (Python floats never warn)
+        if not (
+            math.isfinite(total)
+            and min(vals) >= -self.negative_tolerance
+            and max(vals) <= self._limit
+        ):
+            found = self._faults(f, side)
+            if found:
+                faults.extend(found)
+                return 0.0, 0.0, 0.0, False
+        clipped = [v if v > 0.0 else 0.0 for v in vals]
+        w = sum(clipped)
+        if not w >= self.min_load:
+            return 0.0, 0.0, w, False
+        return sum(map(mul, clipped, px)) / w, sum(map(mul, clipped, py)) / w, w, True
+
+    def update(
+        self,
+        f_left: ArrayLike,
+        f_right: ArrayLike,
+        R_left: ArrayLike | None = None,
+        R_right: ArrayLike | None = None,
+    ) -> ZmpMeasurement:
+        """Estimate both feet's ZMP and the weighted error from one sample of forces.
+
+        f_left, f_right: (k,) normal forces [N]. R_left, R_right: 3×3 rotation of each sole frame
+        in the reference-foot frame (None: identity). Raises `SensorError` on wrong shapes.
+        """
+        fl = _forces(f_left, self._k_l, "f_left")
+        fr = _forces(f_right, self._k_r, "f_right")
+        rl = _rotation(R_left, "R_left")
+        rr = _rotation(R_right, "R_right")
+        faults: list[str] = []
+        xl, yl, wl, vl = self._foot(fl, self._px_l, self._py_l, "left", faults)
+        xr, yr, wr, vr = self._foot(fr, self._px_r, self._py_r, "right", faults)
+
+        if vl and vr:
+            alpha = 1.0 / (1.0 + wr / wl)  # = W_L / (W_L + W_R), cannot overflow
+            status = "ok"
+        elif vl:
+            alpha = 1.0
+            status = "right_faulted" if faults else "single_support_left"
+        elif vr:
+            alpha = 0.0
+            status = "left_faulted" if faults else "single_support_right"
+        else:
+            alpha = 0.5
+            status = "sensor_fault" if faults else "no_contact"
+        ex = ey = 0.0
+        if vl:
+            dx, dy = _rotate(rl, -xl, -yl)
+            ex += alpha * dx
+            ey += alpha * dy
+        if vr:
+            dx, dy = _rotate(rr, -xr, -yr)
+            ex += (1.0 - alpha) * dx
+            ey += (1.0 - alpha) * dy
+        return ZmpMeasurement(
+            _vec2(xl, yl), _vec2(xr, yr), vl, vr, wl, wr, alpha, _vec2(ex, ey),
+            vl or vr, status, tuple(faults),
+        )
+
+
+def _rotate(r: tuple[float, float, float, float] | None, x: float, y: float) -> tuple[float, float]:
+    """Apply a 2×2 block (r00, r01, r10, r11) (None: identity) to (x, y)."""
+    if r is None:
+        return x, y
+    return r[0] * x + r[1] * y, r[2] * x + r[3] * y
+
+
+def _vec2(x: float, y: float) -> np.ndarray:
+    """A read-only (2,) array; the shared zero vector for (0, 0)."""
+    if x == 0.0 and y == 0.0:
+        return _ZERO2
+    v = np.array((x, y))
+    v.flags.writeable = False
+    return v

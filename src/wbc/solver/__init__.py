@@ -1,0 +1,24 @@
+"""Task-priority solver: singularity-robust pseudo-inverse and Siciliano's recursion."""
+
+from wbc.solver.pseudoinverse import (
+    DEFAULT_DAMPING,
+    DEFAULT_RANK_TOL,
+    DEFAULT_THRESHOLD,
+    damped_gain,
+    damped_pinv,
+    max_gain,
+)
+from wbc.solver.recursive import RecursiveSolver, SolveResult, StackLevel, solve_recursive
+
+__all__ = [
+    "DEFAULT_DAMPING",
+    "DEFAULT_RANK_TOL",
+    "DEFAULT_THRESHOLD",
+    "RecursiveSolver",
+    "SolveResult",
+    "StackLevel",
+    "damped_gain",
+    "damped_pinv",
+    "max_gain",
+    "solve_recursive",
+]
