@@ -1,0 +1,26 @@
+"""The controller: the tick, its reference generators and the ZMP regulators."""
+
+from wbc.controller.controller import STAGES, TickInfo, WholeBodyController
+from wbc.controller.references import ConstantReference, SquatReference
+from wbc.controller.stack import paper_stack
+from wbc.controller.zmp_regulation import (
+    REGULATORS,
+    PaperPD,
+    VelocityDampingIntegral,
+    ZmpRegulator,
+    make_regulator,
+)
+
+__all__ = [
+    "REGULATORS",
+    "STAGES",
+    "ConstantReference",
+    "PaperPD",
+    "SquatReference",
+    "TickInfo",
+    "VelocityDampingIntegral",
+    "WholeBodyController",
+    "ZmpRegulator",
+    "make_regulator",
+    "paper_stack",
+]

@@ -161,7 +161,9 @@ def _load_pinocchio(model_path: Path) -> pin.Model:
         if suffix in (".xml", ".mjcf"):
             model = pin.buildModelFromMJCF(str(model_path))
             if model.joints[1].shortname() != "JointModelFreeFlyer":
-                model = pin.buildModelFromMJCF(str(model_path), pin.JointModelFreeFlyer())
+                # Pinocchio >= 4 moved the root-joint overload to its own function.
+                build = getattr(pin, "buildModelFromMJCFAndRootJoint", pin.buildModelFromMJCF)
+                model = build(str(model_path), pin.JointModelFreeFlyer())
             return model
     except (RuntimeError, ValueError, IndexError) as exc:
         raise ModelError(f"cannot load model file {model_path}: {exc}") from None
@@ -181,7 +183,10 @@ def robot_from_config(config: dict[str, Any], base_dir: Path = Path()) -> RobotM
     model_path = (base_dir / str(_require(config, "model", "the top level"))).resolve()
     full = _load_pinocchio(model_path)
     if full.nq < 8 or full.joints[1].shortname() != "JointModelFreeFlyer":
-        raise ModelError(f"model {model_path} has no joints besides its floating base")
+        raise ModelError(
+            f"model {model_path} needs a free-flyer base followed by at least one joint "
+            "(in an MJCF, a root body that is not jointed to the world, or a <freejoint/>)"
+        )
     for jid in range(2, full.njoints):
         if full.joints[jid].nq != 1:
             raise ModelError(

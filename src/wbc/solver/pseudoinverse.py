@@ -97,21 +97,35 @@ def max_gain(damping: float = DEFAULT_DAMPING, threshold: float = DEFAULT_THRESH
 
 def _pinv_t(J: np.ndarray, scale: float, damping: float, threshold: float,
             rank_tol: float) -> np.ndarray:
-    """(J⁺)ᵀ, shape (m, n), for a finite J whose largest |entry| is ``scale``."""
+    """(J⁺)ᵀ, shape (m, n), for a finite J whose largest |entry| is ``scale``.
+
+    J is divided by c = scale only when scale is extreme, so that J Jᵀ cannot overflow;
+    the weights are then 1/(c σ'² + λ²/c) with σ = c σ'. The m ≤ 6 weights are computed on
+    Python floats: cheaper than a dozen NumPy calls on 6-element arrays.
+    """
     m = J.shape[0]
     if m == 0 or scale == 0.0:
         return np.zeros_like(J)
     c = 1.0 if _SAFE_LO < scale < _SAFE_HI else scale
     Js = J if c == 1.0 else J / c
     s2, U = np.linalg.eigh(Js @ Js.T)
-    np.maximum(s2, 0.0, out=s2)
-    sig = np.sqrt(s2) * c
-    keep = (s2 > 10.0 * (m + J.shape[1]) * _EPS * s2[-1]) & (sig > rank_tol)
-    den = s2 * c
-    if damping > 0.0 and threshold > 0.0:
-        r = sig / threshold
-        den += damping * damping * np.maximum(1.0 - r * r, 0.0) / c
-    w = np.divide(1.0, den, out=np.zeros_like(den), where=keep)
+    values = s2.tolist()
+    floor = 10.0 * (m + J.shape[1]) * _EPS * max(values[-1], 0.0)
+    damped = damping > 0.0 and threshold > 0.0
+    lam2_c = damping * damping / c
+    w = [0.0] * m
+    for i, x in enumerate(values):
+        if x <= floor:
+            continue
+        sig = math.sqrt(x) * c
+        if sig <= rank_tol:
+            continue
+        den = x * c
+        if damped and sig < threshold:
+            r = sig / threshold
+            den += lam2_c * (1.0 - r * r)
+        if den > 0.0:
+            w[i] = 1.0 / den
     return (U * w) @ (U.T @ Js)
 
 

@@ -52,7 +52,8 @@ class SolveResult(NamedTuple):
 
     ``dq``: final Δq (n,), rad. ``dq_levels[k]``: Δq after level k. ``residuals[k]``:
     e_k − J_k Δq_final (for the identity level e_K − Δq_final, an n-vector) and
-    ``residual_norms[k]`` their Euclidean norms. ``projectors[k]``: P_k (n×n; zero after an
+    ``residual_norms[k]`` their Euclidean norms (diagnostics: for extreme stacks they may
+    overflow to inf while ``dq`` is finite). ``projectors[k]``: P_k (n×n; zero after an
     identity level), only with ``return_projectors=True``, else None.
     """
 
@@ -64,11 +65,9 @@ class SolveResult(NamedTuple):
 
 
 def _all_finite(x: np.ndarray) -> bool:
-    """True if x holds no NaN/inf (fast path through the sum, exact check if it overflows)."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        if math.isfinite(x.sum()):
-            return True
-    return bool(np.isfinite(x).all())
+    """True if x holds no NaN/inf: the sum is finite, or else every entry is (call under
+    ``np.errstate(over="ignore")``: a finite x may overflow in the sum)."""
+    return math.isfinite(x.sum()) or bool(np.isfinite(x).all())
 
 
 def _validate(
@@ -147,12 +146,12 @@ def solve_recursive(
     """
     n = _check_n(n)
     check_damping_params(damping, threshold, rank_tol)
-    checked = _validate(levels, n)
     P = np.eye(n)
     dq = np.zeros(n)
     dq_levels: list[np.ndarray] = []
     projectors: list[np.ndarray] = []
     with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+        checked = _validate(levels, n)
         for k, (J, e, scale) in enumerate(checked):
             if J is None:
                 dq = dq + P @ (e - dq)
@@ -171,9 +170,7 @@ def solve_recursive(
             if return_projectors:
                 projectors.append(P.copy())
         residuals = [e - (dq if J is None else J @ dq) for J, e, _ in checked]
-    norms = [float(np.linalg.norm(r)) for r in residuals]
-    if not all(math.isfinite(v) for v in norms):
-        raise _overflow(len(checked) - 1, "a residual")
+    norms = [math.hypot(*r.tolist()) for r in residuals]
     return SolveResult(dq, dq_levels, residuals, norms, projectors if return_projectors else None)
 
 
@@ -217,34 +214,36 @@ class RecursiveSolver:
 
     def solve(self, levels: Sequence[StackLevel]) -> np.ndarray:
         """Δq (n,), rad, for a stack ordered highest priority first (a new array)."""
-        checked = _validate(levels, self.n)
         dq = self._dq
         dq.fill(0.0)
         r = 0
         with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+            checked = _validate(levels, self.n)
             for k, (J, e, scale) in enumerate(checked):
                 if J is None:
                     v = e - dq
                     if r:
                         v -= self._Jpt[:r].T @ (self._Jt[:r] @ v)
                     dq += v
+                    continue
+                m = J.shape[0]
+                if m == 0:
+                    continue
+                self._reserve(r + m)
+                Jt = self._Jt[r : r + m]
+                if r:
+                    np.subtract(J, (J @ self._Jpt[:r].T) @ self._Jt[:r], out=Jt)
+                    jscale = float(np.abs(Jt).max())
+                    if not math.isfinite(jscale):
+                        raise _overflow(k, "projected jacobian J_k P_{k-1}")
                 else:
-                    m = J.shape[0]
-                    self._reserve(r + m)
-                    Jt = self._Jt[r : r + m]
-                    if r:
-                        np.subtract(J, (J @ self._Jpt[:r].T) @ self._Jt[:r], out=Jt)
-                        jscale = float(np.abs(Jt).max()) if m else 0.0
-                        if not math.isfinite(jscale):
-                            raise _overflow(k, "projected jacobian J_k P_{k-1}")
-                    else:
-                        Jt[...] = J
-                        jscale = scale
-                    tol = max(self.rank_tol, _PROJ_RTOL * scale)
-                    Jpt = _pinv_t(Jt, jscale, self.damping, self.threshold, tol)
-                    self._Jpt[r : r + m] = Jpt
-                    dq += Jpt.T @ (e - J @ dq)
-                    r += m
-                if not _all_finite(dq):
-                    raise _overflow(k, "dq")
+                    Jt[...] = J
+                    jscale = scale
+                tol = max(self.rank_tol, _PROJ_RTOL * scale)
+                Jpt = _pinv_t(Jt, jscale, self.damping, self.threshold, tol)
+                self._Jpt[r : r + m] = Jpt
+                dq += Jpt.T @ (e - J @ dq)
+                r += m
+            if not _all_finite(dq):
+                raise SolverError("dq is not finite (overflow: stack values too extreme)")
         return dq.copy()

@@ -1,0 +1,271 @@
+"""The whole-body controller: measured joints and foot forces in, joint references out.
+
+One tick (``step``): Kinematics once on the measured ``q``; the ZMP from the foot sensors;
+each task's error and Jacobian; Siciliano's recursion over the stack; then
+``q_ref = q + Δq`` clamped to the joint range and rate-limited to the joint speeds (relative
+to the previous command). ``q_ref`` is built from the *measured* posture: integrating from the
+previous ``q_ref`` winds the feet task up against the floor's closed chain (method page).
+
+The stack can change while running (``add_task``, ``remove_task``, ``move_task``): for
+``blend_time`` seconds the old and the new stacks are both solved and their ``Δq`` are blended
+with a smooth ramp, so ``q_ref`` never jumps.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from wbc.exceptions import InvalidConfiguration, SensorError, SolverError, TaskDefinitionError
+from wbc.model.kinematics import Kinematics
+from wbc.model.robot import SIDES, RobotModel
+from wbc.sensing.zmp import ZmpEstimator, ZmpMeasurement
+from wbc.solver.recursive import RecursiveSolver, StackLevel
+from wbc.tasks.joint_limits import JointLimitTask
+from wbc.tasks.task import Task, TickContext
+
+STAGES = ("kinematics", "tasks", "solve", "limits")
+
+
+@dataclass
+class TickInfo:
+    """Diagnostics of the last tick, overwritten in place (copy what you keep).
+
+    ``timings_ns``: duration of each stage of ``STAGES`` [ns]; ``saturated``: joints whose
+    command was clamped by a position or speed limit this tick; ``faults``: what went wrong
+    (encoder NaN, solver failure), empty on a clean tick.
+    """
+
+    t: float = 0.0
+    zmp: ZmpMeasurement | None = None
+    dq: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    timings_ns: dict[str, int] = field(default_factory=lambda: dict.fromkeys(STAGES, 0))
+    saturated: int = 0
+    blending: bool = False
+    faults: list[str] = field(default_factory=list)
+
+
+class WholeBodyController:
+    """Task-priority whole-body controller (tasks in priority order, highest first).
+
+    dt [s]: control period. reference_foot: ``"left"`` or ``"right"``. damping/threshold:
+    the solver's singularity-robust pseudo-inverse. blend_time [s]: default ramp for stack
+    changes. zmp_estimator: defaults to one built from the robot's force-sensor positions.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        tasks: Sequence[Task],
+        *,
+        dt: float = 0.001,
+        reference_foot: str = "left",
+        zmp_estimator: ZmpEstimator | None = None,
+        blend_time: float = 0.5,
+        solver: RecursiveSolver | None = None,
+    ):
+        if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0):
+            raise InvalidConfiguration(f"control period dt must be > 0 [s], got {dt!r}")
+        self.robot = robot
+        self.dt = float(dt)
+        self.kin = Kinematics(robot, reference_foot)
+        self.zmp_estimator = zmp_estimator or ZmpEstimator(
+            robot.feet["left"].sensor_xy, robot.feet["right"].sensor_xy
+        )
+        self.solver = solver or RecursiveSolver(robot.n)
+        self.blend_time = float(blend_time)
+        self._tasks: list[Task] = []
+        self._check_stack(list(tasks))
+        self._tasks = list(tasks)
+        self._old_tasks: list[Task] | None = None
+        self._blend_start = 0.0
+        self._blend_duration = 0.0
+        self.q_ref = robot.posture()
+        self._q_ref_prev = self.q_ref.copy()
+        self._max_step = robot.velocity_limit * self.dt
+        self._ctx = TickContext(dt=self.dt)
+        self._started = False
+        self.t = 0.0
+        self.info = TickInfo(dq=np.zeros(robot.n))
+
+    # ----- the stack -------------------------------------------------------------------
+    @property
+    def tasks(self) -> tuple[Task, ...]:
+        """The current stack, highest priority first."""
+        return tuple(self._tasks)
+
+    def task(self, name: str) -> Task:
+        """The task of that name; TaskDefinitionError lists the names otherwise."""
+        for t in self._tasks:
+            if t.name == name:
+                return t
+        names = ", ".join(t.name for t in self._tasks)
+        raise TaskDefinitionError(f"no task named {name!r} in the stack; tasks: {names}")
+
+    @staticmethod
+    def _check_stack(tasks: list[Task]) -> None:
+        if not tasks:
+            raise SolverError("empty task stack: give at least one task")
+        names = [t.name for t in tasks]
+        if len(set(names)) != len(names):
+            raise TaskDefinitionError(f"task names must be unique, got {names}")
+        for t in tasks[:-1]:
+            if isinstance(t, JointLimitTask):
+                raise TaskDefinitionError(
+                    f"task {t.name!r} fills the remaining null space (identity Jacobian) and "
+                    "must be the last of the stack"
+                )
+
+    def _change_stack(self, new: list[Task], blend_time: float | None) -> None:
+        self._check_stack(new)
+        duration = self.blend_time if blend_time is None else float(blend_time)
+        if self._started:
+            for task in new:
+                if task not in self._tasks:
+                    task.reset(self.kin)
+        if self._started and duration > 0:
+            self._old_tasks = list(self._tasks)
+            self._blend_start = self.t
+            self._blend_duration = duration
+        self._tasks = new
+
+    def add_task(self, task: Task, index: int | None = None, blend_time: float | None = None) -> None:
+        """Insert a task at priority ``index`` (default: just above the joint-limit task)."""
+        new = list(self._tasks)
+        if index is None:
+            index = len(new) - 1 if new and isinstance(new[-1], JointLimitTask) else len(new)
+        new.insert(index, task)
+        self._change_stack(new, blend_time)
+
+    def remove_task(self, name: str, blend_time: float | None = None) -> Task:
+        """Remove the task of that name, blending it out; returns it."""
+        task = self.task(name)
+        self._change_stack([t for t in self._tasks if t is not task], blend_time)
+        return task
+
+    def move_task(self, name: str, index: int, blend_time: float | None = None) -> None:
+        """Give a task another priority."""
+        task = self.task(name)
+        new = [t for t in self._tasks if t is not task]
+        new.insert(index, task)
+        self._change_stack(new, blend_time)
+
+    # ----- the tick --------------------------------------------------------------------
+    def reset(self, q: np.ndarray, t: float = 0.0) -> None:
+        """Start from measured posture ``q``: capture every reference left unset."""
+        self.kin.update(q)
+        self.q_ref[:] = self.kin.q
+        self._q_ref_prev[:] = self.kin.q
+        self.t = float(t)
+        for task in self._tasks:
+            task.reset(self.kin)
+        self._old_tasks = None
+        self._started = True
+
+    def step(
+        self,
+        t: float,
+        q: np.ndarray,
+        forces: Mapping[str, np.ndarray] | None = None,
+    ) -> np.ndarray:
+        """One control tick at time ``t`` [s] from measured ``q`` [rad] and foot forces [N].
+
+        ``forces``: ``{"left": (k,), "right": (k,)}`` normal forces in the robot's sensor
+        order, or None (no ZMP feedback). Returns ``q_ref`` (n,) [rad] (an internal buffer,
+        overwritten by the next tick). A NaN/inf encoder reading holds the previous command.
+        """
+        info = self.info
+        info.faults.clear()
+        info.t = t
+        arr = np.asarray(q, dtype=float)
+        if arr.shape != (self.robot.n,):
+            raise InvalidConfiguration(
+                f"measured q must have shape ({self.robot.n},), got {arr.shape}"
+            )
+        if not self._started:
+            if not np.all(np.isfinite(arr)):
+                raise InvalidConfiguration("the first measured q holds NaN or inf")
+            self.reset(arr, t)
+        if not np.all(np.isfinite(arr)):
+            info.faults.append("encoder_nonfinite")
+            self.t = t
+            return self.q_ref
+        self.t = t
+        t0 = time.perf_counter_ns()
+        self.kin.update(arr)
+        t1 = time.perf_counter_ns()
+
+        self._ctx.t = t
+        self._ctx.zmp = self._measure_zmp(forces)
+        info.zmp = self._ctx.zmp
+        computed: dict[int, StackLevel] = {}
+        levels = self._levels(self._tasks, computed)
+        t2 = time.perf_counter_ns()
+
+        dq = self.solver.solve(levels)
+        info.blending = False
+        if self._old_tasks is not None:
+            s = (t - self._blend_start) / self._blend_duration
+            if s >= 1.0:
+                self._old_tasks = None
+            else:
+                ramp = 0.0 if s <= 0 else s * s * (3.0 - 2.0 * s)
+                dq_new = dq.copy()
+                dq_old = self.solver.solve(self._levels(self._old_tasks, computed))
+                dq = ramp * dq_new + (1.0 - ramp) * dq_old
+                info.blending = True
+        t3 = time.perf_counter_ns()
+
+        if not np.all(np.isfinite(dq)):
+            info.faults.append("solver_nonfinite")
+            dq = np.zeros(self.robot.n)
+        self._apply_limits(arr, dq)
+        t4 = time.perf_counter_ns()
+        timings = info.timings_ns
+        timings["kinematics"] = t1 - t0
+        timings["tasks"] = t2 - t1
+        timings["solve"] = t3 - t2
+        timings["limits"] = t4 - t3
+        return self.q_ref
+
+    def _levels(self, tasks: list[Task], computed: dict[int, StackLevel]) -> list[StackLevel]:
+        levels = []
+        for task in tasks:
+            level = computed.get(id(task))
+            if level is None:
+                level = StackLevel(*task.compute(self.kin, self._ctx))
+                computed[id(task)] = level
+            levels.append(level)
+        return levels
+
+    def _measure_zmp(self, forces: Mapping[str, np.ndarray] | None) -> ZmpMeasurement | None:
+        if forces is None:
+            return None
+        missing = [side for side in SIDES if side not in forces]
+        if missing:
+            raise SensorError(f"foot forces missing for {', '.join(missing)}; give both feet")
+        return self.zmp_estimator.update(
+            forces["left"],
+            forces["right"],
+            self.kin.sole_pose("left")[0],
+            self.kin.sole_pose("right")[0],
+        )
+
+    def _apply_limits(self, q: np.ndarray, dq: np.ndarray) -> None:
+        self.info.dq[:] = dq
+        q_ref = self.q_ref
+        np.add(q, dq, out=q_ref)
+        lo = np.maximum(self.robot.lower, self._q_ref_prev - self._max_step)
+        hi = np.minimum(self.robot.upper, self._q_ref_prev + self._max_step)
+        saturated = (q_ref < lo) | (q_ref > hi)
+        np.clip(q_ref, lo, hi, out=q_ref)
+        self.info.saturated = int(np.count_nonzero(saturated))
+        self._q_ref_prev[:] = q_ref
+
+    def status(self) -> str:
+        """One line per task: priority, name, dimension, error norm and unit."""
+        lines = [f"{i}: {task.status()}" for i, task in enumerate(self._tasks)]
+        return "\n".join(lines)

@@ -1,0 +1,66 @@
+"""Reference generators for the CoM task: ``t [s] -> (position (3,) [m], velocity (3,) [m/s])``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from wbc.exceptions import InvalidReference
+
+
+def _finite(value: float, what: str, minimum: float | None = None) -> float:
+    x = float(value)
+    if not np.isfinite(x) or (minimum is not None and x < minimum):
+        bound = "" if minimum is None else f" and >= {minimum}"
+        raise InvalidReference(f"{what} must be finite{bound}, got {value!r}")
+    return x
+
+
+@dataclass
+class ConstantReference:
+    """Standing: a fixed position, zero velocity."""
+
+    position: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.position = np.array(self.position, dtype=float)
+        if self.position.shape != (3,) or not np.all(np.isfinite(self.position)):
+            raise InvalidReference(f"constant reference must be 3 finite numbers, got {self.position}")
+        self._velocity = np.zeros(3)
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        return self.position, self._velocity
+
+
+@dataclass
+class SquatReference:
+    """Squat: the CoM height follows ``z0 − A + A cos(2π f (t − t0))`` from its start ``c0``.
+
+    It starts at ``c0`` with zero velocity and goes down to ``z0 − 2A`` and back, never above
+    ``z0`` (the stance already has the legs nearly straight). x and y stay at ``c0``.
+    """
+
+    start: np.ndarray
+    amplitude: float = 0.03
+    frequency: float = 0.25
+    t0: float = 0.0
+    _position: np.ndarray = field(init=False, repr=False)
+    _velocity: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.start = np.array(self.start, dtype=float)
+        if self.start.shape != (3,) or not np.all(np.isfinite(self.start)):
+            raise InvalidReference(f"squat start must be 3 finite numbers, got {self.start}")
+        self.amplitude = _finite(self.amplitude, "squat amplitude [m]", 0.0)
+        self.frequency = _finite(self.frequency, "squat frequency [Hz]", 0.0)
+        self.t0 = _finite(self.t0, "squat start time [s]")
+        self._position = self.start.copy()
+        self._velocity = np.zeros(3)
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        w = 2.0 * np.pi * self.frequency
+        phase = w * max(t - self.t0, 0.0)
+        self._position[2] = self.start[2] - self.amplitude + self.amplitude * np.cos(phase)
+        self._velocity[2] = -self.amplitude * w * np.sin(phase) if t > self.t0 else 0.0
+        return self._position, self._velocity

@@ -1,0 +1,662 @@
+"""MuJoCo simulation of a robot behind `wbc.sim.interface.RobotInterface`.
+
+The only module of wbc that imports MuJoCo. `MujocoRobot` builds a scene around the robot's
+MJCF (a floor plane, a light, tracking cameras), holds joint position references, reads the
+sole force sensors from the contacts, applies scheduled pushes to the torso and offers ground
+truth (base pose, torso height and tilt, CoM) for logs and fall detection. `VideoRecorder`
+writes an MP4 (imageio + imageio-ffmpeg, optional) or PNG frames; `launch_viewer` opens the
+interactive viewer where a display exists.
+
+Servo model (from the MJCF, simulation only): each DC joint is a MuJoCo position actuator,
+``τ = kp (q_ref − q)`` with kp = 50 N·m/rad, plus joint damping 2 N·m·s/rad and rotor
+armature 0.005 kg·m², the torque limited to the manual's peak torque (``actuatorfrcrange``);
+the RC-servo joints (neck, wrists, grippers) get kp = 5, damping 0.2 and armature 0.0005,
+sized to their ten times smaller torques. Why: a first simulation with kp = 30 and low damping
+swayed as a whole at ≈ 0.8 Hz with a damping ratio ≈ 0.06; kp = 50 with damping 2 removed that
+(``shared/docs/method.md``). A position servo with a finite kp sags under gravity: the encoders
+lag the command by ``τ_gravity / kp`` (a few mrad at the stance).
+
+Contact model: each sole touches the floor through four 4 mm sphere pads, one under each force
+sensor, so the sensor reading of a pad is the sum of the normal forces of its floor contacts
+(``mj_contactForce``; the first axis of a contact frame is the normal). Readings of one `step`
+are the forces of the last physics step's constraint solve; ``q``/``dq`` are the state after it.
+The robot's other geoms collide with the floor only (never with each other) so that a fall
+lands on the floor; the feet's own geoms never touch it, so every foot load goes through a pad.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+if sys.platform.startswith("linux") and not (
+    os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+):
+    os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering without a display
+
+import math  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+from pathlib import Path  # noqa: E402
+from types import TracebackType  # noqa: E402
+from typing import Any  # noqa: E402
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from numpy.typing import ArrayLike  # noqa: E402
+
+from wbc.exceptions import ModelError, WbcError  # noqa: E402
+from wbc.model.robot import SIDES, RobotModel  # noqa: E402
+from wbc.sim.interface import RobotState  # noqa: E402
+
+__all__ = [
+    "FALL_HEIGHT_RATIO",
+    "FALL_TILT",
+    "MujocoRobot",
+    "Push",
+    "SimulationError",
+    "VideoRecorder",
+    "build_scene",
+    "launch_viewer",
+]
+
+FALL_HEIGHT_RATIO = 0.6
+"""`MujocoRobot.fell`: fallen when the torso CoM is below this fraction of its initial height."""
+FALL_TILT = 0.8
+"""`MujocoRobot.fell`: fallen when the torso z-axis is further than this from vertical [rad]."""
+
+_FLOOR = "floor"
+_CLIP_TOL = 1e-9  # [rad] a command this close to a limit is not counted as clipped
+_OFFSCREEN = (1920, 1080)  # largest offscreen frame [px]
+
+
+class SimulationError(WbcError):
+    """A simulation request is wrong (bad push, bad time step, no display, no renderer)."""
+
+
+@dataclass(frozen=True)
+class Push:
+    """A constant force [N] (world frame) at the torso CoM from ``start`` for ``duration`` [s]."""
+
+    force: np.ndarray
+    start: float
+    duration: float
+
+    @property
+    def end(self) -> float:
+        """End time [s]."""
+        return self.start + self.duration
+
+    @property
+    def impulse(self) -> np.ndarray:
+        """Impulse [N·s]."""
+        return self.force * self.duration
+
+
+def _lookat_quat(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Quaternion (w, x, y, z) of a camera at ``eye`` looking at ``target``, z up."""
+    back = eye - target
+    back = back / np.linalg.norm(back)
+    right = np.cross([0.0, 0.0, 1.0], back)
+    right = right / np.linalg.norm(right)
+    up = np.cross(back, right)
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.column_stack([right, up, back]).ravel())
+    return quat
+
+
+def build_scene(robot: RobotModel, friction: float = 0.8) -> mujoco.MjSpec:
+    """The robot's MJCF with a floor (sliding friction ``friction``), a light and cameras.
+
+    Cameras: ``track`` (3/4 front view) and ``side`` (from the robot's right, x forward to the
+    right of the image), both following the robot's CoM.
+    """
+    try:
+        spec = mujoco.MjSpec.from_file(str(robot.model_path))
+    except Exception as exc:  # MuJoCo raises a bare ValueError/Exception on a bad file
+        raise ModelError(f"MuJoCo cannot load {robot.model_path}: {exc}") from None
+    pads = _pad_names(robot)
+    foot_bodies = set()
+    for geom in spec.geoms:
+        if geom.name in pads:
+            foot_bodies.add(geom.parent.name)
+    # Every non-foot geom collides with the floor only (contype 2 against the floor's
+    # conaffinity 2, conaffinity 0 so no self-collision); pads keep contype 1.
+    for geom in spec.geoms:
+        if geom.name not in pads and geom.parent.name not in foot_bodies and geom.contype == 0:
+            geom.contype = 2
+            geom.conaffinity = 0
+
+    spec.visual.global_.offwidth = _OFFSCREEN[0]
+    spec.visual.global_.offheight = _OFFSCREEN[1]
+    spec.visual.headlight.ambient = [0.3, 0.3, 0.3]
+    spec.add_texture(
+        name="floor_grid",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        width=256,
+        height=256,
+        rgb1=[0.55, 0.6, 0.65],
+        rgb2=[0.4, 0.45, 0.5],
+    )
+    spec.add_texture(
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        width=64,
+        height=64,
+        rgb1=[0.6, 0.75, 0.9],
+        rgb2=[0.1, 0.15, 0.2],
+    )
+    material = spec.add_material(name="floor_grid", texrepeat=[10, 10], texuniform=True)
+    material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor_grid"
+
+    world = spec.worldbody
+    world.add_geom(
+        name=_FLOOR,
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0.0, 0.0, 0.05],
+        contype=0,
+        conaffinity=3,  # pads (contype 1) and the rest of the robot (contype 2)
+        condim=3,
+        priority=1,  # the floor's friction wins over the pads' in every contact
+        friction=[friction, 0.005, 0.0001],
+        material="floor_grid",
+    )
+    world.add_light(
+        name="sun",
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        pos=[0.5, -0.5, 2.0],
+        dir=[-0.3, 0.3, -1.0],
+        diffuse=[0.7, 0.7, 0.7],
+        castshadow=True,
+    )
+    base = spec.bodies[1] if len(spec.bodies) > 1 else world
+    target = np.array([0.0, 0.0, -0.05])
+    for name, eye in (("track", [0.9, -0.75, 0.15]), ("side", [0.0, -1.2, 0.0])):
+        eye_arr = np.array(eye)
+        base.add_camera(
+            name=name,
+            mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
+            pos=eye_arr,
+            quat=_lookat_quat(eye_arr, target),
+            fovy=45.0,
+        )
+    return spec
+
+
+def _pad_names(robot: RobotModel) -> dict[str, tuple[str, ...]] | set[str]:
+    names: set[str] = set()
+    for side in SIDES:
+        names.update(_side_pads(robot, side))
+    return names
+
+
+def _side_pads(robot: RobotModel, side: str) -> tuple[str, ...]:
+    frames = robot.feet[side].sensor_frames
+    if not frames:
+        raise ModelError(
+            f"foot {side!r} of {robot.name} gives sensor positions, not frames: the simulation "
+            "needs sensor frame names to find the contact pads"
+        )
+    return tuple(name.replace("fsr", "pad") for name in frames)
+
+
+def _finite_float(value: Any, what: str) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise SimulationError(f"{what} must be a number, got {value!r}") from None
+    if not math.isfinite(out):
+        raise SimulationError(f"{what} must be finite, got {out}")
+    return out
+
+
+class MujocoRobot:
+    """A simulated robot implementing `wbc.sim.interface.RobotInterface`.
+
+    ``friction``: floor sliding friction; ``force_noise_std`` [N] and ``encoder_noise_std``
+    [rad]: Gaussian noise on each force reading and encoder angle, from ``seed``;
+    ``physics_dt`` ≤ 1 ms: the physics step [s]; ``control_dt``: the control period [s], a
+    whole multiple of ``physics_dt``. Starts at the keyframe ``robot.default_posture`` if the
+    model has it (else the model's first keyframe): call `settle` before measuring anything.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        *,
+        friction: float = 0.8,
+        force_noise_std: float = 0.0,
+        encoder_noise_std: float = 0.0,
+        seed: int = 0,
+        physics_dt: float = 0.001,
+        control_dt: float = 0.001,
+    ) -> None:
+        friction = _finite_float(friction, "friction")
+        physics_dt = _finite_float(physics_dt, "physics_dt")
+        control_dt = _finite_float(control_dt, "control_dt")
+        self._force_noise = _finite_float(force_noise_std, "force_noise_std")
+        self._encoder_noise = _finite_float(encoder_noise_std, "encoder_noise_std")
+        if friction <= 0:
+            raise SimulationError(f"friction must be > 0, got {friction}")
+        if self._force_noise < 0 or self._encoder_noise < 0:
+            raise SimulationError("noise standard deviations must be >= 0")
+        if not 0 < physics_dt <= 0.001 + 1e-12:
+            raise SimulationError(f"physics_dt must be in (0, 0.001] s, got {physics_dt}")
+        n_sub = round(control_dt / physics_dt)
+        if n_sub < 1 or abs(n_sub * physics_dt - control_dt) > 1e-9:
+            raise SimulationError(
+                f"control_dt ({control_dt} s) must be a whole multiple of physics_dt ({physics_dt} s)"
+            )
+        self.robot = robot
+        self.seed = int(seed)
+        self.friction = friction
+        self.spec = build_scene(robot, friction)
+        try:
+            self.model: mujoco.MjModel = self.spec.compile()
+        except Exception as exc:
+            raise ModelError(f"MuJoCo cannot compile the scene of {robot.model_path}: {exc}") from None
+        self.model.opt.timestep = physics_dt
+        self.data = mujoco.MjData(self.model)
+        self._physics_dt = physics_dt
+        self._n_sub = n_sub
+        self._dt = n_sub * physics_dt
+        m = self.model
+
+        def obj_id(kind: mujoco.mjtObj, name: str, what: str) -> int:
+            i = mujoco.mj_name2id(m, kind, name)
+            if i < 0:
+                raise ModelError(f"{what} {name!r} is not in the MuJoCo model {robot.model_path}")
+            return i
+
+        jids = [obj_id(mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in robot.joint_names]
+        self._qadr = np.array([m.jnt_qposadr[j] for j in jids])
+        self._vadr = np.array([m.jnt_dofadr[j] for j in jids])
+        act_of_joint = {
+            int(m.actuator_trnid[a, 0]): a
+            for a in range(m.nu)
+            if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
+        }
+        missing = [robot.joint_names[k] for k, j in enumerate(jids) if j not in act_of_joint]
+        if missing:
+            raise ModelError(f"joints without a position actuator in the MJCF: {', '.join(missing)}")
+        self._act = np.array([act_of_joint[j] for j in jids])
+        lo, hi = m.actuator_ctrlrange[self._act].T
+        limited = m.actuator_ctrllimited[self._act].astype(bool)
+        self._ctrl_lo = np.where(limited, lo, -np.inf)
+        self._ctrl_hi = np.where(limited, hi, np.inf)
+        # Actuators of joints outside robot.joint_names (locked joints) hold their reset value.
+        self._other_act = np.array([a for a in range(m.nu) if a not in set(self._act)], dtype=int)
+
+        self._floor = obj_id(mujoco.mjtObj.mjOBJ_GEOM, _FLOOR, "geom")
+        self._pad_side: dict[int, tuple[str, int]] = {}
+        for side in SIDES:
+            for k, pad in enumerate(_side_pads(robot, side)):
+                self._pad_side[obj_id(mujoco.mjtObj.mjOBJ_GEOM, pad, "pad geom")] = (side, k)
+        self._n_sensors = {side: len(robot.feet[side].sensor_frames) for side in SIDES}
+
+        torso = robot.torso_frame or "torso"
+        body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, torso)
+        if body < 0:
+            site = obj_id(mujoco.mjtObj.mjOBJ_SITE, torso, "torso body or site")
+            body = int(m.site_bodyid[site])
+        self._torso = body
+        self._imu_gyro = self._imu_sensor(mujoco.mjtSensor.mjSENS_GYRO)
+        self._imu_accel = self._imu_sensor(mujoco.mjtSensor.mjSENS_ACCELEROMETER)
+        self._base_free = m.njnt > 0 and m.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE
+
+        keys = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_KEY, k) for k in range(m.nkey)]
+        self._default_key = robot.default_posture if robot.default_posture in keys else None
+        if self._default_key is None and keys:
+            self._default_key = keys[0]
+        self.reset(self._default_key)
+
+    def _imu_sensor(self, kind: mujoco.mjtSensor) -> slice | None:
+        m = self.model
+        site = -1
+        if self.robot.imu_frame:
+            site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, self.robot.imu_frame)
+        for s in range(m.nsensor):
+            if m.sensor_type[s] == kind and (site < 0 or m.sensor_objid[s] == site):
+                adr = int(m.sensor_adr[s])
+                return slice(adr, adr + 3)
+        return None
+
+    # --- RobotInterface -------------------------------------------------------------------
+    @property
+    def dt(self) -> float:
+        """Control period [s]."""
+        return self._dt
+
+    @property
+    def physics_dt(self) -> float:
+        """Physics step [s]."""
+        return self._physics_dt
+
+    @property
+    def n_substeps(self) -> int:
+        """Physics steps per control period."""
+        return self._n_sub
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names, the order of every joint vector."""
+        return self.robot.joint_names
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return float(self.data.time)
+
+    @property
+    def q_ref(self) -> np.ndarray:
+        """The reference the servos hold now [rad], after clipping (a copy)."""
+        return self.data.ctrl[self._act].copy()
+
+    @property
+    def clipped_commands(self) -> int:
+        """Number of `command` calls in which at least one joint was outside its range."""
+        return self._clipped_commands
+
+    @property
+    def clipped_per_joint(self) -> np.ndarray:
+        """Per joint, how many `command` calls clipped it."""
+        return self._clipped_per_joint.copy()
+
+    def read(self) -> RobotState:
+        """Sensor readings after the last step; the same (noise included) until the next step."""
+        if self._state is None:
+            q = self.data.qpos[self._qadr].copy()
+            if self._encoder_noise > 0:
+                q += self._rng.normal(0.0, self._encoder_noise, q.shape)
+            forces = self.true_forces()
+            if self._force_noise > 0:
+                for side in SIDES:
+                    forces[side] += self._rng.normal(0.0, self._force_noise, forces[side].shape)
+            sd = self.data.sensordata
+            self._state = RobotState(
+                t=self.time,
+                q=q,
+                dq=self.data.qvel[self._vadr].copy(),
+                forces=forces,
+                gyro=sd[self._imu_gyro].copy() if self._imu_gyro else np.zeros(3),
+                accel=sd[self._imu_accel].copy() if self._imu_accel else np.zeros(3),
+            )
+        s = self._state
+        return RobotState(
+            s.t, s.q.copy(), s.dq.copy(), {k: v.copy() for k, v in s.forces.items()},
+            s.gyro.copy(), s.accel.copy(),
+        )  # fmt: skip
+
+    def command(self, q_ref: ArrayLike) -> None:
+        """Joint position references [rad], shape (n,); outside the range they are clipped."""
+        q = self.robot.check_q(q_ref, "q_ref")
+        out = (q < self._ctrl_lo - _CLIP_TOL) | (q > self._ctrl_hi + _CLIP_TOL)
+        if out.any():
+            self._clipped_commands += 1
+            self._clipped_per_joint += out
+        self.data.ctrl[self._act] = np.clip(q, self._ctrl_lo, self._ctrl_hi)
+
+    def step(self) -> None:
+        """Advance one control period (``n_substeps`` physics steps), applying due pushes."""
+        m, d = self.model, self.data
+        for _ in range(self._n_sub):
+            if self._pushes:
+                self._apply_pushes()
+            mujoco.mj_step(m, d)
+        self._state = None
+
+    # --- scenario helpers -------------------------------------------------------------------
+    def reset(self, posture: str | None = "stance") -> None:
+        """Put the robot at keyframe ``posture`` (soles on the floor), at rest, t = 0.
+
+        Clears pushes, clip counters and the noise generator (re-seeded). The servos hold the
+        keyframe's joint angles.
+        """
+        m, d = self.model, self.data
+        key = self._default_key if posture is None else posture
+        kid = -1 if key is None else mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, key)
+        if kid < 0:
+            keys = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_KEY, k) for k in range(m.nkey)]
+            raise ModelError(
+                f"unknown keyframe {posture!r} in {self.robot.model_path}; "
+                f"keyframes: {', '.join(keys) or 'none'}"
+            )
+        mujoco.mj_resetDataKeyframe(m, d, kid)
+        d.qvel[:] = 0.0
+        d.xfrc_applied[:] = 0.0
+        ctrl = np.zeros(m.nu)
+        for a in range(m.nu):
+            if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
+                ctrl[a] = d.qpos[m.jnt_qposadr[m.actuator_trnid[a, 0]]]
+        d.ctrl[:] = np.clip(ctrl, m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1])
+        mujoco.mj_forward(m, d)
+        self._posture_key = key
+        self._posture = d.qpos[self._qadr].copy()
+        self._pushes: list[Push] = []
+        self._clipped_commands = 0
+        self._clipped_per_joint = np.zeros(self.robot.n, dtype=int)
+        self._rng = np.random.default_rng(self.seed)
+        self._state: RobotState | None = None
+        self.initial_torso_height = self.torso_height()
+
+    def posture(self) -> np.ndarray:
+        """Joint angles of the keyframe of the last `reset` [rad] (a copy)."""
+        return self._posture.copy()
+
+    def settle(self, seconds: float = 1.0) -> None:
+        """Hold the reset posture for ``seconds`` so the robot comes to rest on its pads."""
+        self.command(self._posture)
+        self.run(seconds)
+
+    def run(self, seconds: float) -> None:
+        """Step for ``seconds`` [s] with the current command."""
+        seconds = _finite_float(seconds, "seconds")
+        if seconds < 0:
+            raise SimulationError(f"seconds must be >= 0, got {seconds}")
+        for _ in range(round(seconds / self._dt)):
+            self.step()
+
+    def push(self, force_xyz: ArrayLike, start: float | None = None, duration: float = 0.1) -> Push:
+        """Schedule a force [N] (world frame) at the torso CoM from ``start`` [s, sim time;
+        default now] for ``duration`` [s]. Pushes add up; `reset` clears them."""
+        try:
+            force = np.array(force_xyz, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise SimulationError(f"push force must be 3 numbers [N], got {force_xyz!r}") from None
+        if force.shape == (2,):
+            force = np.append(force, 0.0)
+        if force.shape != (3,) or not np.isfinite(force).all():
+            raise SimulationError(f"push force must be 3 finite numbers [N], got {force_xyz!r}")
+        t0 = self.time if start is None else _finite_float(start, "push start")
+        duration = _finite_float(duration, "push duration")
+        if duration <= 0:
+            raise SimulationError(f"push duration must be > 0 s, got {duration}")
+        if t0 + duration <= self.time:
+            raise SimulationError(f"push ends at {t0 + duration} s, before now ({self.time} s)")
+        p = Push(force, t0, duration)
+        self._pushes.append(p)
+        return p
+
+    def _apply_pushes(self) -> None:
+        t = self.data.time + 0.5 * self._physics_dt  # mid-step: whole physics steps count
+        total = np.zeros(3)
+        for p in self._pushes:
+            if p.start <= t < p.end:
+                total += p.force
+        self._pushes = [p for p in self._pushes if p.end > t]
+        self.data.xfrc_applied[self._torso, :3] = total
+        self.data.xfrc_applied[self._torso, 3:] = 0.0
+
+    def pushing(self) -> np.ndarray:
+        """The push force applied during the last physics step [N] (world frame)."""
+        return self.data.xfrc_applied[self._torso, :3].copy()
+
+    # --- ground truth -------------------------------------------------------------------------
+    def true_forces(self) -> dict[str, np.ndarray]:
+        """Noise-free pad normal forces [N], side → (4,), sensor order; never negative."""
+        forces = {side: np.zeros(self._n_sensors[side]) for side in SIDES}
+        d = self.data
+        buf = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            pad = g1 if g2 == self._floor else g2 if g1 == self._floor else -1
+            if pad in self._pad_side:
+                mujoco.mj_contactForce(self.model, d, i, buf)
+                side, k = self._pad_side[pad]
+                forces[side][k] += max(buf[0], 0.0)
+        return forces
+
+    def pad_penetration(self) -> dict[str, np.ndarray]:
+        """Depth of each pad into the floor [m] (≥ 0; 0 when it does not touch), sensor order."""
+        depth = {side: np.zeros(self._n_sensors[side]) for side in SIDES}
+        d = self.data
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            pad = g1 if g2 == self._floor else g2 if g1 == self._floor else -1
+            if pad in self._pad_side:
+                side, k = self._pad_side[pad]
+                depth[side][k] = max(depth[side][k], -float(c.dist))
+        return depth
+
+    def base_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Floating-base position [m] and orientation quaternion (w, x, y, z), world frame."""
+        if not self._base_free:
+            return np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
+        return self.data.qpos[:3].copy(), self.data.qpos[3:7].copy()
+
+    def torso_height(self) -> float:
+        """Height of the torso body's CoM above the floor [m]."""
+        return float(self.data.xipos[self._torso, 2])
+
+    def torso_tilt(self) -> float:
+        """Angle of the torso's z-axis from vertical [rad]."""
+        return float(math.acos(min(1.0, max(-1.0, self.data.xmat[self._torso, 8]))))
+
+    def com_world(self) -> np.ndarray:
+        """Whole-robot CoM in the world frame [m]."""
+        return self.data.subtree_com[0].copy()
+
+    def fell(
+        self, height_ratio: float = FALL_HEIGHT_RATIO, max_tilt: float = FALL_TILT
+    ) -> bool:
+        """Fallen: torso CoM below ``height_ratio`` × its height at `reset`, or tilt >
+        ``max_tilt`` [rad]."""
+        return (
+            self.torso_height() < height_ratio * self.initial_torso_height
+            or self.torso_tilt() > max_tilt
+        )
+
+    def render(self, renderer: mujoco.Renderer, camera: str | int = "track") -> np.ndarray:
+        """One RGB frame (height, width, 3) of the current state from ``camera``."""
+        renderer.update_scene(self.data, camera=camera)
+        return renderer.render()
+
+
+class VideoRecorder:
+    """Record a `MujocoRobot` at ``fps`` frames per simulated second: call `capture` every step.
+
+    Writes an MP4 with imageio + imageio-ffmpeg when both are installed, else PNG frames into
+    the folder ``<path without suffix>_frames/`` (see `output`). A context manager; `close`
+    finishes the file.
+    """
+
+    def __init__(
+        self,
+        sim: MujocoRobot,
+        path: str | Path,
+        fps: int = 30,
+        width: int = 640,
+        height: int = 480,
+        camera: str | int = "track",
+    ) -> None:
+        if not (isinstance(fps, int | float) and 0 < fps <= 1000):
+            raise SimulationError(f"fps must be in (0, 1000], got {fps!r}")
+        if not (0 < width <= _OFFSCREEN[0] and 0 < height <= _OFFSCREEN[1]):
+            raise SimulationError(f"frame size must be at most {_OFFSCREEN[0]}x{_OFFSCREEN[1]} px")
+        if width % 2 or height % 2:
+            raise SimulationError("frame width and height must be even (H.264 needs it)")
+        self.sim = sim
+        self.path = Path(path)
+        self.fps = float(fps)
+        self.camera = camera
+        try:
+            self._renderer = mujoco.Renderer(sim.model, height=height, width=width)
+        except Exception as exc:
+            raise SimulationError(
+                f"cannot create a MuJoCo renderer ({exc}); without a display set MUJOCO_GL=egl "
+                "before importing mujoco (wbc.sim.mujoco_backend does when DISPLAY is unset)"
+            ) from None
+        self._writer: Any = None
+        try:
+            import imageio.v2 as imageio  # optional: pip install imageio imageio-ffmpeg
+
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._writer = imageio.get_writer(
+                self.path, fps=self.fps, codec="libx264", quality=7, macro_block_size=2
+            )
+            self.output = self.path
+        except (ImportError, ValueError, RuntimeError):
+            self._writer = None
+            self.output = self.path.with_suffix("").parent / (self.path.stem + "_frames")
+            self.output.mkdir(parents=True, exist_ok=True)
+        self.frames = 0
+        self._next_t = sim.time
+        self._closed = False
+
+    def capture(self, force: bool = False) -> bool:
+        """Render a frame if one is due (or ``force``); True when a frame was written."""
+        if self._closed:
+            raise SimulationError("this VideoRecorder is closed")
+        if not force and self.sim.time < self._next_t - 1e-9:
+            return False
+        frame = self.sim.render(self._renderer, self.camera)
+        if self._writer is not None:
+            self._writer.append_data(frame)
+        else:
+            from PIL import Image
+
+            Image.fromarray(frame).save(self.output / f"frame_{self.frames:05d}.png")
+        self.frames += 1
+        self._next_t += 1.0 / self.fps
+        return True
+
+    def close(self) -> Path:
+        """Finish the video; returns the MP4 path or the PNG folder."""
+        if not self._closed:
+            self._closed = True
+            if self._writer is not None:
+                self._writer.close()
+            self._renderer.close()
+        return self.output
+
+    def __enter__(self) -> VideoRecorder:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+def launch_viewer(sim: MujocoRobot) -> Any:
+    """Open MuJoCo's passive viewer on ``sim``; returns its handle.
+
+    Use: ``with launch_viewer(sim) as v: while v.is_running(): sim.step(); v.sync()``.
+    Raises SimulationError without a display.
+    """
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise SimulationError(
+            "no display (DISPLAY/WAYLAND_DISPLAY unset): the viewer needs one; record a video "
+            "with VideoRecorder instead"
+        )
+    import mujoco.viewer
+
+    return mujoco.viewer.launch_passive(sim.model, sim.data)

@@ -1,0 +1,72 @@
+"""A general frame task (a hand, the chest, the head): pose, position or orientation only."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wbc.exceptions import TaskDefinitionError
+from wbc.model.kinematics import Kinematics
+from wbc.model.so3 import orientation_error
+from wbc.tasks.task import Task, TickContext, check_rotation, check_vector
+
+_ROWS = {"pose": slice(0, 6), "position": slice(0, 3), "orientation": slice(3, 6)}
+
+
+class FrameTask(Task):
+    """Pose of a named frame in the reference sole frame.
+
+    ``mode``: ``"pose"`` (6-D: position then orientation), ``"position"`` (3-D) or
+    ``"orientation"`` (3-D). The target defaults to the frame's pose at ``reset``.
+    """
+
+    unit = "m | rad"
+
+    def __init__(
+        self, frame: str, mode: str = "pose", gain: float | np.ndarray = 1.0, name: str | None = None
+    ):
+        if mode not in _ROWS:
+            raise TaskDefinitionError(
+                f"frame task mode must be one of {', '.join(_ROWS)}, got {mode!r}"
+            )
+        self.rows = _ROWS[mode]
+        super().__init__(name or f"{frame}_{mode}", 6 if mode == "pose" else 3, gain)
+        self.frame = frame
+        self.mode = mode
+        self.p_desired: np.ndarray | None = None
+        self.R_desired: np.ndarray | None = None
+        self.velocity = np.zeros(self.dim)
+        self._full = np.zeros(6)
+
+    def set_target(
+        self,
+        position: np.ndarray | None = None,
+        rotation: np.ndarray | None = None,
+        velocity: np.ndarray | None = None,
+    ) -> None:
+        """Target position [m] and/or rotation, and velocity (dim,) in the reference frame."""
+        if position is not None:
+            self.p_desired = check_vector(position, (3,), f"{self.name} position target").copy()
+        if rotation is not None:
+            self.R_desired = check_rotation(rotation, f"{self.name} rotation target").copy()
+        self.velocity = (
+            np.zeros(self.dim) if velocity is None
+            else check_vector(velocity, (self.dim,), f"{self.name} velocity target").copy()
+        )
+
+    def reset(self, kin: Kinematics) -> None:
+        R, p = kin.frame_pose(self.frame)
+        if self.p_desired is None:
+            self.p_desired = p.copy()
+        if self.R_desired is None:
+            self.R_desired = R.copy()
+
+    def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[np.ndarray, np.ndarray]:
+        if self.p_desired is None or self.R_desired is None:
+            self.reset(kin)
+        R, p = kin.frame_pose(self.frame)
+        self._full[:3] = self.p_desired - p
+        self._full[3:] = orientation_error(R, self.R_desired)
+        self.error[:] = self._full[self.rows]
+        np.multiply(self.gain, self.error, out=self._e)
+        self._e += self.velocity * ctx.dt
+        return kin.frame_jacobian(self.frame)[self.rows], self._e

@@ -1,0 +1,47 @@
+"""A posture task: chosen joints toward target angles."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from wbc.model.kinematics import Kinematics
+from wbc.model.robot import RobotModel
+from wbc.tasks.task import Task, TickContext, check_vector
+
+
+class PostureTask(Task):
+    """``ε = q_d − q`` on a set of joints (all by default); Jacobian = their selection rows."""
+
+    unit = "rad"
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        joints: Sequence[str] | None = None,
+        gain: float | np.ndarray = 1.0,
+        name: str = "posture",
+    ):
+        names = tuple(robot.joint_names if joints is None else joints)
+        super().__init__(name, len(names), gain)
+        self.joints = names
+        self.index = np.array([robot.joint_index(j) for j in names], dtype=int)
+        self.jacobian = np.zeros((len(names), robot.n))
+        self.jacobian[np.arange(len(names)), self.index] = 1.0
+        self.desired: np.ndarray | None = None
+
+    def set_target(self, q_desired: np.ndarray) -> None:
+        """Target angles [rad] of the task's joints, shape (dim,)."""
+        self.desired = check_vector(q_desired, (self.dim,), f"{self.name} target").copy()
+
+    def reset(self, kin: Kinematics) -> None:
+        if self.desired is None:
+            self.set_target(kin.q[self.index])
+
+    def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[np.ndarray, np.ndarray]:
+        if self.desired is None:
+            self.reset(kin)
+        np.subtract(self.desired, kin.q[self.index], out=self.error)
+        np.multiply(self.gain, self.error, out=self._e)
+        return self.jacobian, self._e

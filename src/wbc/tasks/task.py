@@ -1,0 +1,102 @@
+"""The task abstraction: an error and a Jacobian for the current kinematics.
+
+Every task follows one sign convention (``docs/conventions.md``): its error is
+``ε = desired ⊖ current`` and the solver's step is ``Δq = J⁺ e`` with ``e = K ε + ẋ_d dt``,
+``K`` the per-tick gain (the fraction of the error corrected in one control tick, in (0, 1])
+and ``ẋ_d`` the reference velocity (feedforward).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from wbc.exceptions import InvalidGain, InvalidReference
+
+if TYPE_CHECKING:
+    from wbc.model.kinematics import Kinematics
+    from wbc.sensing.zmp import ZmpMeasurement
+
+
+@dataclass
+class TickContext:
+    """What a task may need besides the kinematics: time [s], period [s], ZMP measurement."""
+
+    t: float = 0.0
+    dt: float = 0.001
+    zmp: ZmpMeasurement | None = None
+
+
+class Task(ABC):
+    """Base class: ``compute`` returns ``(J, e)`` for the solver (``J is None`` = identity)."""
+
+    #: unit of the error, for status dumps
+    unit: str = ""
+
+    def __init__(self, name: str, dim: int, gain: float | np.ndarray = 1.0):
+        self.name = name
+        self.dim = dim
+        self.gain = gain
+        self.error = np.zeros(dim)
+        self._e = np.zeros(dim)
+
+    @property
+    def gain(self) -> np.ndarray:
+        """Per-tick gain, shape (dim,), each in (0, 1]."""
+        return self._gain
+
+    @gain.setter
+    def gain(self, value: float | np.ndarray) -> None:
+        self._gain = check_gain(value, self.dim, f"gain of task {self.name!r}", upper=1.0)
+
+    def reset(self, kin: Kinematics) -> None:  # noqa: B027 - optional hook
+        """Called once before the first tick: capture references left unset."""
+
+    @abstractmethod
+    def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[np.ndarray | None, np.ndarray]:
+        """Update ``self.error`` and return the Jacobian and the solver input ``e``."""
+
+    def status(self) -> str:
+        """One line: name, dimension, error norm with unit."""
+        return f"{self.name:<18} dim {self.dim}  |ε| = {np.linalg.norm(self.error):.3e} {self.unit}"
+
+
+def check_gain(value: Any, dim: int, what: str, upper: float | None = None) -> np.ndarray:
+    """A positive gain (scalar or per row) as an array of shape (dim,), or InvalidGain."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidGain(f"{what} must be a number or an array of {dim}, got {value!r}") from None
+    if arr.ndim == 0:
+        arr = np.full(dim, float(arr))
+    if arr.shape != (dim,):
+        raise InvalidGain(f"{what} must be a scalar or have shape ({dim},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise InvalidGain(f"{what} must be finite and > 0, got {arr}")
+    if upper is not None and np.any(arr > upper):
+        raise InvalidGain(f"{what} must be <= {upper} (fraction of the error per tick), got {arr}")
+    return arr
+
+
+def check_vector(value: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
+    """A finite float array of the given shape, or InvalidReference naming what is wrong."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidReference(f"{what} must be an array of shape {shape}, got {value!r}") from None
+    if arr.shape != shape:
+        raise InvalidReference(f"{what} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidReference(f"{what} holds NaN or inf: {arr}")
+    return arr
+
+
+def check_rotation(value: Any, what: str) -> np.ndarray:
+    """A 3×3 rotation matrix, or InvalidReference."""
+    R = check_vector(value, (3, 3), what)
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+        raise InvalidReference(f"{what} is not a rotation matrix (RᵀR ≠ I or det < 0)")
+    return R

@@ -1,0 +1,581 @@
+"""Tests of the damped pseudo-inverse and of Siciliano's recursive task-priority solver."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from wbc.exceptions import InvalidGain, InvalidReference, SolverError, WbcError
+from wbc.solver import (
+    DEFAULT_DAMPING,
+    DEFAULT_THRESHOLD,
+    RecursiveSolver,
+    SolveResult,
+    StackLevel,
+    damped_gain,
+    damped_pinv,
+    max_gain,
+    solve_recursive,
+)
+
+N = 28
+TOL = 1e-9
+
+
+def random_stack(
+    rng: np.random.Generator,
+    n_levels: int,
+    *,
+    max_total_rows: int | None = None,
+    identity_last: bool = False,
+    rank_deficient: bool = False,
+    n: int = N,
+) -> list[StackLevel]:
+    """Random stack of task levels (rows 2-6 each), optionally with rank-deficient Jacobians."""
+    levels: list[StackLevel] = []
+    total = 0
+    for k in range(n_levels):
+        m = int(rng.integers(2, 7))
+        if max_total_rows is not None:  # leave at least 2 rows for each level still to come
+            m = min(m, max_total_rows - total - 2 * (n_levels - 1 - k))
+        J = rng.normal(size=(m, n))
+        if rank_deficient and m >= 2:
+            choice = int(rng.integers(0, 3))
+            if choice == 0:
+                J[-1] = J[0]
+            elif choice == 1:
+                J[-1] = 0.3 * J[0] - 2.0 * J[1]
+            elif levels:
+                prev = levels[int(rng.integers(0, len(levels)))].jacobian
+                J[0] = prev[0] + 0.5 * prev[-1]
+        levels.append(StackLevel(J, rng.normal(size=m)))
+        total += m
+    if identity_last:
+        levels.append(StackLevel(None, rng.normal(size=n)))
+    return levels
+
+
+def matrix_with_singular_values(
+    rng: np.random.Generator, sigmas: np.ndarray, n: int = N
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """J = U diag(σ) Vᵀ with random orthonormal U (m×m) and V (n×m)."""
+    m = len(sigmas)
+    U = np.linalg.qr(rng.normal(size=(m, m)))[0]
+    V = np.linalg.qr(rng.normal(size=(n, m)))[0]
+    return U @ np.diag(sigmas) @ V.T, U, V
+
+
+def min_projected_sigma(levels: list[StackLevel], result: SolveResult) -> float:
+    """Smallest singular value of any J̃_k = J_k P_{k-1} of a solved stack."""
+    assert result.projectors is not None
+    P_prev = np.eye(N)
+    smallest = math.inf
+    for level, P in zip(levels, result.projectors, strict=True):
+        if level.jacobian is not None:
+            sv = np.linalg.svd(level.jacobian @ P_prev, compute_uv=False)
+            smallest = min(smallest, float(sv.min()))
+        P_prev = P
+    return smallest
+
+
+# --------------------------------------------------------------------------- pseudo-inverse
+
+
+@pytest.mark.parametrize("m", [1, 2, 3, 6])
+def test_damped_pinv_equals_pinv_when_well_conditioned(m: int) -> None:
+    rng = np.random.default_rng(m)
+    J = rng.normal(size=(m, N))
+    assert np.linalg.svd(J, compute_uv=False).min() > 10 * DEFAULT_THRESHOLD
+    np.testing.assert_allclose(damped_pinv(J), np.linalg.pinv(J), atol=1e-12)
+
+
+def test_damped_pinv_undamped_rank_deficient_equals_pinv() -> None:
+    rng = np.random.default_rng(1)
+    J = rng.normal(size=(6, N))
+    J[4] = J[0] - J[1]
+    J[5] = 0.0
+    Jp = damped_pinv(J, damping=0.0)
+    np.testing.assert_allclose(Jp, np.linalg.pinv(J), atol=1e-10)
+    np.testing.assert_allclose(J @ Jp @ J, J, atol=1e-10)
+    np.testing.assert_allclose(Jp @ J @ Jp, Jp, atol=1e-10)
+
+
+def test_damped_pinv_per_singular_value_gains() -> None:
+    """J⁺ u_i = g(σ_i) v_i: only the near-singular directions are damped."""
+    rng = np.random.default_rng(2)
+    sigmas = np.array([1.5, 0.3, 0.05, 0.03, 0.01, 0.0])
+    J, U, V = matrix_with_singular_values(rng, sigmas)
+    Jp = damped_pinv(J)
+    gains = damped_gain(sigmas)
+    np.testing.assert_allclose(Jp @ U, V * gains, atol=1e-9)
+    # exact above the threshold, strictly damped below, zero at σ = 0
+    np.testing.assert_allclose(gains[:3], 1.0 / sigmas[:3], rtol=1e-12)
+    assert np.all(gains[3:5] < 1.0 / sigmas[3:5])
+    assert gains[5] == 0.0
+
+
+def test_max_gain_closed_form() -> None:
+    """sup g = 1/(2λ√(1−r²)) for r = λ/ε < 1/√2, else 1/ε; checked on a fine σ grid."""
+    sig = np.linspace(0.0, 0.2, 400_001)
+    for lam, eps in [(0.02, 0.04), (0.01, 0.02), (0.005, 0.05), (0.03, 0.04), (0.05, 0.04)]:
+        g = damped_gain(sig, lam, eps)
+        r = lam / eps
+        expected = 1 / (2 * lam * math.sqrt(1 - r * r)) if r * r < 0.5 else 1 / eps
+        assert max_gain(lam, eps) == pytest.approx(expected, rel=1e-12)
+        assert g.max() == pytest.approx(expected, rel=1e-6)
+        assert g.max() <= expected * (1 + 1e-12)
+    assert max_gain(0.0, 0.04) == math.inf
+    assert max_gain(DEFAULT_DAMPING, DEFAULT_THRESHOLD) == pytest.approx(28.8675, rel=1e-4)
+
+
+@pytest.mark.parametrize("sigma_min", [1e-2, 1e-4, 1e-7, 1e-12, 0.0])
+def test_damped_pinv_bounded_near_singularity(sigma_min: float) -> None:
+    """‖J⁺e‖ ≤ max_gain·‖e‖ whatever σ_min, while the plain pseudo-inverse grows as 1/σ_min."""
+    rng = np.random.default_rng(3)
+    sigmas = np.array([0.8, 0.4, 0.2, 0.1, 0.06, sigma_min])
+    J, U, _ = matrix_with_singular_values(rng, sigmas)
+    bound = max_gain(DEFAULT_DAMPING, DEFAULT_THRESHOLD)
+    Jp = damped_pinv(J)
+    assert np.linalg.norm(Jp, 2) <= bound * (1 + 1e-9)
+    for _ in range(20):
+        e = rng.normal(size=6)
+        assert np.linalg.norm(Jp @ e) <= bound * np.linalg.norm(e) * (1 + 1e-9)
+    e_bad = U[:, -1]  # the error along the vanishing direction
+    assert np.linalg.norm(Jp @ e_bad) <= bound
+    if 0.0 < sigma_min <= 1e-4:
+        plain = np.linalg.norm(np.linalg.pinv(J, rcond=1e-15) @ e_bad)
+        assert plain == pytest.approx(1 / sigma_min, rel=1e-3)
+        assert plain > 100 * bound
+
+
+def test_damped_pinv_bound_is_attained() -> None:
+    lam, eps = DEFAULT_DAMPING, DEFAULT_THRESHOLD
+    r = lam / eps
+    sigma_star = lam / math.sqrt(1 - r * r)
+    J, U, _ = matrix_with_singular_values(np.random.default_rng(4), np.array([0.5, sigma_star]))
+    assert np.linalg.norm(damped_pinv(J) @ U[:, 1]) == pytest.approx(max_gain(lam, eps), rel=1e-8)
+
+
+def test_damped_pinv_continuous_across_threshold() -> None:
+    rng = np.random.default_rng(5)
+    _, U, V = matrix_with_singular_values(rng, np.ones(4))
+    eps = DEFAULT_THRESHOLD
+    previous = None
+    jumps = []
+    for s in eps * (1 + np.linspace(-1e-3, 1e-3, 201)):
+        J = U @ np.diag([1.0, 0.5, 0.2, s]) @ V.T
+        Jp = damped_pinv(J)
+        if previous is not None:
+            jumps.append(np.abs(Jp - previous).max())
+        previous = Jp
+    # step 1e-5·ε in σ: a continuous g changes by O(g'·δσ) ≈ 1e-3; a jump would be ≥ 0.1
+    assert max(jumps) < 5e-3
+    below = damped_gain(eps * (1 - 1e-9))
+    above = damped_gain(eps * (1 + 1e-9))
+    assert float(below) == pytest.approx(1 / eps, rel=1e-6)
+    assert float(above) == pytest.approx(1 / eps, rel=1e-6)
+
+
+def test_damped_pinv_scale_invariance_for_extreme_values() -> None:
+    """Huge or tiny J is scaled internally: no overflow in J Jᵀ."""
+    rng = np.random.default_rng(6)
+    J = rng.normal(size=(4, N))
+    big = damped_pinv(J * 1e200, damping=0.0)
+    np.testing.assert_allclose(big * 1e200, np.linalg.pinv(J), rtol=1e-9, atol=1e-12)
+    assert np.all(damped_pinv(J * 1e-200) == 0.0)  # below rank_tol: treated as zero
+
+
+def test_damped_pinv_bad_input() -> None:
+    J = np.ones((2, 3))
+    with pytest.raises(InvalidGain, match="damping"):
+        damped_pinv(J, damping=-0.1)
+    with pytest.raises(InvalidGain, match="threshold"):
+        damped_pinv(J, threshold=math.nan)
+    with pytest.raises(InvalidReference, match="NaN or inf"):
+        damped_pinv(np.array([[1.0, math.inf]]))
+    with pytest.raises(InvalidReference, match="2-D"):
+        damped_pinv(np.ones(3))
+    assert damped_pinv(np.zeros((0, 5))).shape == (5, 0)
+
+
+# --------------------------------------------------------------------------- solver properties
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_priority_preserved(seed: int) -> None:
+    """J_i Δq_k = J_i Δq_i for every i < k (regular stacks: no damping active)."""
+    rng = np.random.default_rng(seed)
+    levels = random_stack(rng, int(rng.integers(2, 6)), max_total_rows=20)
+    res = solve_recursive(levels, N, return_projectors=True)
+    assert min_projected_sigma(levels, res) > 2 * DEFAULT_THRESHOLD  # damping inactive
+    for k in range(1, len(levels)):
+        for i in range(k):
+            J_i = levels[i].jacobian
+            np.testing.assert_allclose(J_i @ res.dq_levels[k], J_i @ res.dq_levels[i], atol=TOL)
+    # the highest task is met exactly
+    np.testing.assert_allclose(levels[0].jacobian @ res.dq, levels[0].error, atol=TOL)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_priority_preserved_when_lower_task_is_singular(seed: int) -> None:
+    """A damped, rank-deficient lower task still cannot disturb a regular higher one."""
+    rng = np.random.default_rng(100 + seed)
+    J1 = rng.normal(size=(6, N))
+    J2 = rng.normal(size=(5, N))
+    J2[0] = J1[2]  # fully inside the higher task
+    J2[1] = J2[2] + 1e-3 * J1[0]  # nearly dependent after projection: damped
+    J3 = rng.normal(size=(3, N))
+    J3[2] = J3[1]
+    levels = [
+        StackLevel(J1, rng.normal(size=6)),
+        StackLevel(J2, rng.normal(size=5)),
+        StackLevel(J3, rng.normal(size=3)),
+        StackLevel(None, rng.normal(size=N)),
+    ]
+    res = solve_recursive(levels, N)
+    for k in range(1, 4):
+        np.testing.assert_allclose(J1 @ res.dq_levels[k], levels[0].error, atol=TOL)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_projectors_symmetric_idempotent_and_annihilate(seed: int) -> None:
+    rng = np.random.default_rng(200 + seed)
+    levels = random_stack(rng, int(rng.integers(2, 6)), max_total_rows=20)
+    res = solve_recursive(levels, N, return_projectors=True)
+    assert res.projectors is not None
+    assert min_projected_sigma(levels, res) > 2 * DEFAULT_THRESHOLD
+    rows = 0
+    for k, P in enumerate(res.projectors):
+        rows += levels[k].jacobian.shape[0]
+        np.testing.assert_allclose(P, P.T, atol=TOL)
+        np.testing.assert_allclose(P @ P, P, atol=TOL)
+        assert np.trace(P) == pytest.approx(N - rows, abs=1e-9)
+        for i in range(k + 1):
+            np.testing.assert_allclose(levels[i].jacobian @ P, 0.0, atol=TOL)
+
+
+def test_conflicting_identical_tasks() -> None:
+    """Same rows, different targets: the higher task wins, the lower one gets nothing."""
+    rng = np.random.default_rng(7)
+    J = rng.normal(size=(3, N))
+    e1, e2 = rng.normal(size=3), rng.normal(size=3)
+    res = solve_recursive([StackLevel(J, e1), StackLevel(J.copy(), e2)], N)
+    np.testing.assert_allclose(J @ res.dq, e1, atol=TOL)
+    np.testing.assert_allclose(res.dq, res.dq_levels[0], atol=TOL)
+    np.testing.assert_allclose(res.residuals[1], e2 - e1, atol=TOL)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_conflicting_tasks_lower_gets_its_projection(seed: int) -> None:
+    """Partly conflicting lower task: its shared rows keep the higher target, its other rows are
+    met, and its change is the projection of its residual onto range(J̃_2)."""
+    rng = np.random.default_rng(300 + seed)
+    J1 = rng.normal(size=(4, N))
+    B = rng.normal(size=(3, N))
+    J2 = np.vstack([J1[:2], B])
+    e1, e2 = rng.normal(size=4), rng.normal(size=5)
+    res = solve_recursive([StackLevel(J1, e1), StackLevel(J2, e2)], N, return_projectors=True)
+    dq1, dq2 = res.dq_levels
+    np.testing.assert_allclose(J1 @ dq2, e1, atol=TOL)
+    np.testing.assert_allclose(J2[:2] @ dq2, e1[:2], atol=TOL)  # not e2[:2]
+    np.testing.assert_allclose(B @ dq2, e2[2:], atol=TOL)
+    assert np.abs(J2[:2] @ dq2 - e2[:2]).min() > 1e-3
+    Jt = J2 @ res.projectors[0]
+    r = e2 - J2 @ dq1
+    np.testing.assert_allclose(J2 @ (dq2 - dq1), Jt @ np.linalg.pinv(Jt, rcond=1e-10) @ r,
+                               atol=TOL)
+    # the lower task's change is the least-norm one: it lies in the row space of J̃_2
+    np.testing.assert_allclose(res.projectors[0] @ (dq2 - dq1), dq2 - dq1, atol=TOL)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_compatible_tasks_all_met(seed: int) -> None:
+    rng = np.random.default_rng(400 + seed)
+    levels = random_stack(rng, int(rng.integers(2, 6)), max_total_rows=22)
+    J = np.vstack([lv.jacobian for lv in levels])
+    assert np.linalg.matrix_rank(J) == J.shape[0]
+    res = solve_recursive(levels, N)
+    for lv, r in zip(levels, res.residuals, strict=True):
+        np.testing.assert_allclose(lv.jacobian @ res.dq, lv.error, atol=TOL)
+        np.testing.assert_allclose(r, 0.0, atol=TOL)
+    assert max(res.residual_norms) < TOL
+
+
+def test_compatible_redundant_tasks_all_met() -> None:
+    """Rows shared between levels but consistent targets (e_i = J_i q*): all met."""
+    rng = np.random.default_rng(8)
+    J1 = rng.normal(size=(6, N))
+    J2 = np.vstack([J1[1] + J1[3], rng.normal(size=(2, N))])
+    J3 = np.vstack([J2[1], rng.normal(size=(2, N))])
+    q_star = rng.normal(size=N)
+    levels = [StackLevel(J, J @ q_star) for J in (J1, J2, J3)]
+    res = solve_recursive(levels, N)
+    for lv in levels:
+        np.testing.assert_allclose(lv.jacobian @ res.dq, lv.error, atol=TOL)
+
+
+def test_identity_level_alone() -> None:
+    e = np.random.default_rng(9).normal(size=N)
+    res = solve_recursive([StackLevel(None, e)], N)
+    np.testing.assert_allclose(res.dq, e, atol=1e-15)
+    np.testing.assert_allclose(RecursiveSolver(N).solve([StackLevel(None, e)]), e, atol=1e-15)
+
+
+def test_identity_level_after_tasks() -> None:
+    rng = np.random.default_rng(10)
+    J1 = rng.normal(size=(6, N))
+    J2 = rng.normal(size=(3, N))
+    e1, e2, e3 = rng.normal(size=6), rng.normal(size=3), rng.normal(size=N)
+    res = solve_recursive([StackLevel(J1, e1), StackLevel(None, e3)], N, return_projectors=True)
+    P1 = np.eye(N) - np.linalg.pinv(J1) @ J1
+    np.testing.assert_allclose(res.dq, res.dq_levels[0] + P1 @ e3, atol=TOL)
+    np.testing.assert_allclose(J1 @ res.dq, e1, atol=TOL)
+    np.testing.assert_allclose(res.projectors[-1], 0.0)
+    np.testing.assert_allclose(res.residual_norms[-1], np.linalg.norm(e3 - res.dq))
+    # after two tasks: Δq3 = Δq2 + P2 e3 and both tasks are still met
+    res3 = solve_recursive([StackLevel(J1, e1), StackLevel(J2, e2), StackLevel(None, e3)], N,
+                           return_projectors=True)
+    P2 = res3.projectors[1]
+    np.testing.assert_allclose(res3.dq, res3.dq_levels[1] + P2 @ e3, atol=TOL)
+    np.testing.assert_allclose(J1 @ res3.dq, e1, atol=TOL)
+    np.testing.assert_allclose(J2 @ res3.dq, e2, atol=TOL)
+    # the joint-space task is met as far as the null space allows: its residual lies in the
+    # row space of the tasks, i.e. P2 (e3 − Δq) = 0
+    np.testing.assert_allclose(P2 @ res3.residuals[-1], 0.0, atol=TOL)
+
+
+def test_result_structure() -> None:
+    levels = random_stack(np.random.default_rng(11), 3, identity_last=True)
+    res = solve_recursive(levels, N)
+    assert res.projectors is None
+    assert len(res.dq_levels) == len(res.residuals) == len(res.residual_norms) == 4
+    np.testing.assert_array_equal(res.dq, res.dq_levels[-1])
+    assert res.residuals[-1].shape == (N,)
+    for lv, r in zip(levels[:-1], res.residuals, strict=False):
+        np.testing.assert_allclose(r, lv.error - lv.jacobian @ res.dq)
+
+
+# --------------------------------------------------------------------------- fast solver
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_fast_solver_matches_reference(seed: int) -> None:
+    rng = np.random.default_rng(500 + seed)
+    levels = random_stack(
+        rng,
+        int(rng.integers(2, 6)),
+        identity_last=bool(seed % 2),
+        rank_deficient=seed % 3 != 0,
+    )
+    ref = solve_recursive(levels, N).dq
+    fast = RecursiveSolver(N).solve(levels)
+    np.testing.assert_allclose(fast, ref, atol=1e-10, rtol=0)
+
+
+@pytest.mark.parametrize("damping, threshold", [(0.0, 0.0), (0.02, 0.04), (0.5, 1.0), (0.1, 0.0)])
+def test_fast_solver_matches_reference_with_other_damping(damping: float, threshold: float) -> None:
+    rng = np.random.default_rng(600)
+    solver = RecursiveSolver(N, damping=damping, threshold=threshold)
+    for _ in range(10):
+        levels = random_stack(rng, int(rng.integers(2, 6)), identity_last=True)
+        ref = solve_recursive(levels, N, damping=damping, threshold=threshold).dq
+        np.testing.assert_allclose(solver.solve(levels), ref, atol=1e-10, rtol=0)
+
+
+def test_fast_solver_hoap3_shaped_and_reused() -> None:
+    """6×28, 3×28, identity: the paper's stack; one solver reused, buffers grown on demand."""
+    rng = np.random.default_rng(12)
+    solver = RecursiveSolver(N, max_rows=4)
+    for _ in range(5):
+        levels = [
+            StackLevel(rng.normal(size=(6, N)), rng.normal(size=6)),
+            StackLevel(rng.normal(size=(3, N)), rng.normal(size=3)),
+            StackLevel(None, rng.normal(size=N)),
+        ]
+        out = solver.solve(levels)
+        np.testing.assert_allclose(out, solve_recursive(levels, N).dq, atol=1e-10, rtol=0)
+        out[:] = 0.0  # the returned array is the caller's: the next solve is unaffected
+    # more task rows than joints: later levels are fully damped/zeroed, still equal
+    levels = random_stack(rng, 5, identity_last=True, n=10)
+    np.testing.assert_allclose(RecursiveSolver(10).solve(levels),
+                               solve_recursive(levels, 10).dq, atol=1e-10, rtol=0)
+
+
+def test_fast_solver_accepts_plain_tuples_and_lists() -> None:
+    J = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+    dq = RecursiveSolver(3).solve([(J, [0.1, -0.2]), (None, [1.0, 1.0, 1.0])])
+    np.testing.assert_allclose(dq, [0.1, -0.2, 1.0], atol=1e-15)
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+def _both(levels: list, n: int = N) -> list:
+    """Run both solvers; return the exceptions they raised."""
+    errors = []
+    for run in (lambda: solve_recursive(levels, n), lambda: RecursiveSolver(n).solve(levels)):
+        with pytest.raises(WbcError) as info:
+            run()
+        errors.append(info.value)
+    return errors
+
+
+def test_empty_stack_raises() -> None:
+    for err in _both([]):
+        assert isinstance(err, SolverError)
+        assert "empty" in str(err)
+
+
+def test_wrong_columns_raises_naming_level_and_shape() -> None:
+    rng = np.random.default_rng(13)
+    levels = [StackLevel(rng.normal(size=(6, N)), np.zeros(6)),
+              StackLevel(rng.normal(size=(3, 27)), np.zeros(3))]
+    for err in _both(levels):
+        assert isinstance(err, SolverError)
+        assert "level 1" in str(err) and "(3, 27)" in str(err) and "28" in str(err)
+
+
+def test_wrong_error_length_raises() -> None:
+    rng = np.random.default_rng(14)
+    levels = [StackLevel(rng.normal(size=(6, N)), np.zeros(5))]
+    for err in _both(levels):
+        assert isinstance(err, SolverError)
+        assert "level 0" in str(err) and "(5,)" in str(err) and "6 rows" in str(err)
+
+
+def test_one_dimensional_jacobian_raises() -> None:
+    for err in _both([StackLevel(np.zeros(N), np.zeros(1))]):
+        assert isinstance(err, SolverError) and "level 0" in str(err)
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_values_raise(bad: float) -> None:
+    rng = np.random.default_rng(15)
+    J = rng.normal(size=(3, N))
+    J_bad = J.copy()
+    J_bad[1, 4] = bad
+    e_bad = np.zeros(3)
+    e_bad[2] = bad
+    good = StackLevel(rng.normal(size=(6, N)), np.zeros(6))
+    for err in _both([good, StackLevel(J_bad, np.zeros(3))]):
+        assert isinstance(err, InvalidReference)
+        assert "level 1" in str(err) and "jacobian" in str(err)
+    for err in _both([good, StackLevel(J, e_bad)]):
+        assert isinstance(err, InvalidReference)
+        assert "level 1" in str(err) and "error" in str(err)
+    q_bad = np.zeros(N)
+    q_bad[0] = bad
+    for err in _both([good, StackLevel(None, q_bad)]):
+        assert isinstance(err, InvalidReference) and "level 1" in str(err)
+
+
+def test_identity_level_must_be_last() -> None:
+    levels = [StackLevel(None, np.zeros(N)), StackLevel(np.ones((2, N)), np.zeros(2))]
+    for err in _both(levels):
+        assert isinstance(err, SolverError)
+        assert "level 0" in str(err) and "must be last" in str(err)
+
+
+def test_identity_level_wrong_length() -> None:
+    for err in _both([StackLevel(None, np.zeros(N - 1))]):
+        assert isinstance(err, SolverError) and "(27,)" in str(err)
+
+
+def test_bad_damping_and_n_raise() -> None:
+    levels = [StackLevel(np.ones((2, N)), np.zeros(2))]
+    with pytest.raises(InvalidGain, match="damping"):
+        solve_recursive(levels, N, damping=-1e-3)
+    with pytest.raises(InvalidGain, match="damping"):
+        RecursiveSolver(N, damping=-1e-3)
+    with pytest.raises(InvalidGain, match="threshold"):
+        RecursiveSolver(N, threshold=-1.0)
+    with pytest.raises(InvalidGain, match="rank_tol"):
+        solve_recursive(levels, N, rank_tol=math.inf)
+    for n in (0, -3, 2.5, True):
+        with pytest.raises(SolverError, match="positive integer"):
+            RecursiveSolver(n)  # type: ignore[arg-type]
+        with pytest.raises(SolverError, match="positive integer"):
+            solve_recursive(levels, n)  # type: ignore[arg-type]
+
+
+def test_malformed_level_raises() -> None:
+    for err in _both([np.zeros(3)]):
+        assert isinstance(err, SolverError) and "level 0" in str(err)
+
+
+# --------------------------------------------------------------------------- property test
+
+_values = st.one_of(
+    st.floats(allow_nan=False, allow_infinity=False, width=64),
+    st.floats(min_value=-10.0, max_value=10.0),
+    st.sampled_from([0.0, 1.0, -1.0, 1e-300, 1e300, 5e-324]),
+)
+
+
+@st.composite
+def stacks(draw: st.DrawFn) -> tuple[int, list[StackLevel], float, float]:
+    n = draw(st.integers(1, N))
+    k = draw(st.integers(1, 5))
+    levels = []
+    for _ in range(k):
+        m = draw(st.integers(0, 6))
+        J = draw(hnp.arrays(np.float64, (m, n), elements=_values))
+        if m >= 2 and draw(st.booleans()):
+            J[-1] = J[0]  # rank-deficient
+        e = draw(hnp.arrays(np.float64, (m,), elements=_values))
+        levels.append(StackLevel(J, e))
+    if draw(st.booleans()):
+        levels.append(StackLevel(None, draw(hnp.arrays(np.float64, (n,), elements=_values))))
+    damping = draw(st.sampled_from([0.0, 1e-6, DEFAULT_DAMPING, 1.0, 1e6]))
+    threshold = draw(st.sampled_from([0.0, 1e-6, DEFAULT_THRESHOLD, 1.0, 1e6]))
+    return n, levels, damping, threshold
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(stacks())
+def test_property_finite_or_clean_exception(case: tuple[int, list[StackLevel], float, float]):
+    """Any finite stack gives a finite Δq or a WbcError: never NaN, never a stray warning."""
+    n, levels, damping, threshold = case
+    runs = (
+        lambda: solve_recursive(levels, n, damping, threshold).dq,
+        lambda: RecursiveSolver(n, damping, threshold).solve(levels),
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for run in runs:
+            try:
+                dq = run()
+            except (SolverError, InvalidReference):
+                continue
+            assert dq.shape == (n,)
+            assert np.all(np.isfinite(dq))
+
+
+@settings(max_examples=100, deadline=None)
+@given(stacks(), st.data())
+def test_property_non_finite_input_is_rejected(
+    case: tuple[int, list[StackLevel], float, float], data: st.DataObject
+) -> None:
+    n, levels, damping, threshold = case
+    k = data.draw(st.integers(0, len(levels) - 1))
+    J, e = levels[k]
+    bad = data.draw(st.sampled_from([math.nan, math.inf, -math.inf]))
+    if J is not None and J.size and data.draw(st.booleans()):
+        J = J.copy()
+        J.flat[data.draw(st.integers(0, J.size - 1))] = bad
+    elif e.size:
+        e = e.copy()
+        e[data.draw(st.integers(0, e.size - 1))] = bad
+    else:
+        return
+    levels = [*levels[:k], StackLevel(J, e), *levels[k + 1 :]]
+    for run in (lambda: solve_recursive(levels, n, damping, threshold),
+                lambda: RecursiveSolver(n, damping, threshold).solve(levels)):
+        with pytest.raises(InvalidReference, match=f"level {k}"):
+            run()
