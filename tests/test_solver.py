@@ -35,9 +35,11 @@ def random_stack(
     max_total_rows: int | None = None,
     identity_last: bool = False,
     rank_deficient: bool = False,
+    near_singular: bool = False,
     n: int = N,
 ) -> list[StackLevel]:
-    """Random stack of task levels (rows 2-6 each), optionally with rank-deficient Jacobians."""
+    """Random stack of task levels (rows 2-6 each), optionally with rank-deficient Jacobians
+    or with one singular value of each Jacobian inside the damping zone (0, ε)."""
     levels: list[StackLevel] = []
     total = 0
     for k in range(n_levels):
@@ -45,6 +47,10 @@ def random_stack(
         if max_total_rows is not None:  # leave at least 2 rows for each level still to come
             m = min(m, max_total_rows - total - 2 * (n_levels - 1 - k))
         J = rng.normal(size=(m, n))
+        if near_singular:
+            U, sv, Vt = np.linalg.svd(J, full_matrices=False)
+            sv[-1] = DEFAULT_THRESHOLD * rng.uniform(0.05, 0.95)
+            J = (U * sv) @ Vt
         if rank_deficient and m >= 2:
             choice = int(rng.integers(0, 3))
             if choice == 0:
@@ -350,6 +356,28 @@ def test_identity_level_after_tasks() -> None:
     np.testing.assert_allclose(P2 @ res3.residuals[-1], 0.0, atol=TOL)
 
 
+@pytest.mark.parametrize("seed", range(5))
+def test_reference_follows_the_recursion_when_damped(seed: int) -> None:
+    """Step by step, with damping active (P_k then not idempotent): Δq_k, P_k and the identity
+    level follow exactly the formulas of method.md, P_{k-1}(e − Δq_{k-1}) included."""
+    rng = np.random.default_rng(700 + seed)
+    levels = random_stack(rng, 3, near_singular=True, identity_last=True)
+    res = solve_recursive(levels, N, return_projectors=True)
+    P = np.eye(N)
+    dq = np.zeros(N)
+    for k, (J, e) in enumerate(levels):
+        if J is None:
+            dq = dq + P @ (e - dq)
+        else:
+            Jt_pinv = damped_pinv(J @ P)
+            dq = dq + Jt_pinv @ (e - J @ dq)
+            P = P - Jt_pinv @ J @ P
+            np.testing.assert_allclose(res.projectors[k], P, atol=1e-12)
+            assert np.abs(P @ P - P).max() > 1e-6  # damping is active
+        np.testing.assert_allclose(res.dq_levels[k], dq, atol=1e-12)
+    np.testing.assert_allclose(RecursiveSolver(N).solve(levels), res.dq, atol=1e-10, rtol=0)
+
+
 def test_result_structure() -> None:
     levels = random_stack(np.random.default_rng(11), 3, identity_last=True)
     res = solve_recursive(levels, N)
@@ -372,6 +400,7 @@ def test_fast_solver_matches_reference(seed: int) -> None:
         int(rng.integers(2, 6)),
         identity_last=bool(seed % 2),
         rank_deficient=seed % 3 != 0,
+        near_singular=seed % 5 < 2,
     )
     ref = solve_recursive(levels, N).dq
     fast = RecursiveSolver(N).solve(levels)

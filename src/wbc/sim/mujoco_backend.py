@@ -34,19 +34,19 @@ if sys.platform.startswith("linux") and not (
 ):
     os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering without a display
 
-import math  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
-from pathlib import Path  # noqa: E402
-from types import TracebackType  # noqa: E402
-from typing import Any  # noqa: E402
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Any
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from numpy.typing import ArrayLike  # noqa: E402
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike
 
-from wbc.exceptions import ModelError, WbcError  # noqa: E402
-from wbc.model.robot import SIDES, RobotModel  # noqa: E402
-from wbc.sim.interface import RobotState  # noqa: E402
+from wbc.exceptions import ModelError, WbcError
+from wbc.model.robot import SIDES, RobotModel
+from wbc.sim.interface import RobotState
 
 __all__ = [
     "FALL_HEIGHT_RATIO",
@@ -184,7 +184,7 @@ def build_scene(robot: RobotModel, friction: float = 0.8) -> mujoco.MjSpec:
     return spec
 
 
-def _pad_names(robot: RobotModel) -> dict[str, tuple[str, ...]] | set[str]:
+def _pad_names(robot: RobotModel) -> set[str]:
     names: set[str] = set()
     for side in SIDES:
         names.update(_side_pads(robot, side))
@@ -444,10 +444,26 @@ class MujocoRobot:
         """Joint angles of the keyframe of the last `reset` [rad] (a copy)."""
         return self._posture.copy()
 
-    def settle(self, seconds: float = 1.0) -> None:
-        """Hold the reset posture for ``seconds`` so the robot comes to rest on its pads."""
+    def settle(self, seconds: float = 1.0, *, base_damping: float = 5.0) -> None:
+        """Hold the reset posture for ``seconds`` [s] so the robot comes to rest on its pads.
+
+        While settling, the floating base gets viscous damping ``base_damping`` [N·s/m and
+        N·m·s/rad, against the world], removed afterwards: it calms the ≈ 1 Hz whole-body
+        sway that the drop onto the pads excites (damping ratio ≈ 0.3 without it) and cannot
+        change the rest posture, which is static. 0 settles on the servos alone.
+        """
+        base_damping = _finite_float(base_damping, "base_damping")
+        if base_damping < 0:
+            raise SimulationError(f"base_damping must be >= 0, got {base_damping}")
         self.command(self._posture)
-        self.run(seconds)
+        saved = self.model.dof_damping[:6].copy()
+        if self._base_free:
+            self.model.dof_damping[:6] = base_damping
+        try:
+            self.run(seconds)
+        finally:
+            if self._base_free:
+                self.model.dof_damping[:6] = saved
 
     def run(self, seconds: float) -> None:
         """Step for ``seconds`` [s] with the current command."""

@@ -1,0 +1,255 @@
+"""Run a scenario: the controller in closed loop with the simulated robot, logged and measured."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wbc.controller import SquatReference, paper_stack
+from wbc.model import load_robot
+from wbc.scenarios.log import RunLog
+from wbc.scenarios.progress import Progress
+from wbc.scenarios.scenario import Scenario
+
+#: the weighted ZMP error must stay below this after a push for the robot to have "recovered"
+ZMP_RECOVERY_BAND = 0.01
+
+
+def _columns(joints: tuple[str, ...]) -> list[str]:
+    cols = ["time"]
+    cols += [f"q_{j}" for j in joints] + [f"qref_{j}" for j in joints]
+    cols += ["com_x", "com_y", "com_z", "com_ref_x", "com_ref_y", "com_ref_z"]
+    cols += ["com_err", "inj_x", "inj_y", "feet_pos_err", "feet_ori_err"]
+    cols += ["zmp_left_x", "zmp_left_y", "zmp_right_x", "zmp_right_y"]
+    cols += ["w_left", "w_right", "alpha", "zmp_err_x", "zmp_err_y", "zmp_valid"]
+    cols += ["push_x", "push_y", "torso_height", "torso_tilt", "tick_us", "saturated"]
+    return cols
+
+
+def run_scenario(
+    scenario: Scenario,
+    out: Path | None = None,
+    *,
+    progress: bool = True,
+    video: Path | None = None,
+) -> dict[str, Any]:
+    """Simulate ``scenario``; write ``log.csv``, ``summary.json`` and figures to ``out``.
+
+    Returns the summary (see README, "Experiments", for the meaning of each field).
+    """
+    from wbc.sim.mujoco_backend import MujocoRobot, VideoRecorder
+
+    scenario.validate()
+    robot = load_robot(scenario.robot)
+    sim = MujocoRobot(
+        robot,
+        force_noise_std=scenario.force_noise,
+        encoder_noise_std=scenario.encoder_noise,
+        seed=scenario.seed,
+    )
+    sim.reset()
+    sim.settle(scenario.settle)
+    dt = sim.dt
+    ctrl = paper_stack(robot, zmp=scenario.zmp, dt=dt, zmp_gains=scenario.zmp_gains or None)
+    state = sim.read()
+    t_start = sim.time
+    ctrl.reset(state.q, t=0.0)
+    com_task = ctrl.task("com")
+    feet_task = ctrl.task("feet")
+    if scenario.kind == "squat":
+        com_task.reference = SquatReference(
+            com_task.desired, scenario.amplitude, scenario.frequency, t0=0.0
+        )
+    push = scenario.push
+    if push.force > 0:
+        sim.push(push.vector(), start=t_start + push.at, duration=push.duration)
+
+    ticks = round(scenario.duration / dt)
+    log_every = max(1, round(1.0 / (scenario.log_rate * dt)))
+    log = RunLog(_columns(robot.joint_names), ticks // log_every + 1)
+    ix = log.index
+    n = robot.n
+    lower, upper = robot.lower, robot.upper
+    max_step = robot.velocity_limit * dt
+    tick_us = np.zeros(ticks)
+    zmp_err = np.zeros(ticks)
+    com_err = np.zeros(ticks)
+    feet_pos = np.zeros(ticks)
+    feet_ori = np.zeros(ticks)
+    nan_commands = 0
+    limit_violations = 0
+    fall_time: float | None = None
+    q_prev = state.q.copy()
+    bar = Progress(ticks, f"{scenario.kind}", enabled=progress, dt=dt)
+    recorder = VideoRecorder(sim, video) if video is not None else None
+    wall0 = time.perf_counter()
+    k = 0
+    for k in range(ticks):
+        t = sim.time - t_start
+        state = sim.read()
+        c0 = time.perf_counter_ns()
+        q_ref = ctrl.step(t, state.q, state.forces)
+        tick_us[k] = (time.perf_counter_ns() - c0) * 1e-3
+        if not np.all(np.isfinite(q_ref)):
+            nan_commands += 1
+        if np.any(q_ref < lower - 1e-12) or np.any(q_ref > upper + 1e-12) or np.any(
+            np.abs(q_ref - q_prev) > max_step + 1e-12
+        ):
+            limit_violations += 1
+        q_prev[:] = q_ref
+        sim.command(q_ref)
+        sim.step()
+        if recorder is not None:
+            recorder.capture()
+        zmp = ctrl.info.zmp
+        zmp_err[k] = math.hypot(*zmp.error) if zmp is not None and zmp.valid else np.nan
+        com_err[k] = float(np.linalg.norm(com_task.error))
+        feet_pos[k] = float(np.linalg.norm(feet_task.error[:3]))
+        feet_ori[k] = float(np.linalg.norm(feet_task.error[3:]))
+        if k % log_every == 0:
+            row = log.row()
+            row[0] = t
+            row[1 : 1 + n] = state.q
+            row[1 + n : 1 + 2 * n] = q_ref
+            com = ctrl.kin.com()
+            row[ix["com_x"] : ix["com_x"] + 3] = com
+            row[ix["com_ref_x"] : ix["com_ref_x"] + 3] = com_task.desired
+            row[ix["com_err"]] = com_err[k]
+            row[ix["inj_x"] : ix["inj_x"] + 2] = com_task.injection[:2]
+            row[ix["feet_pos_err"]] = feet_pos[k]
+            row[ix["feet_ori_err"]] = feet_ori[k]
+            if zmp is not None:
+                row[ix["zmp_left_x"] : ix["zmp_left_x"] + 2] = (
+                    zmp.zmp_left if zmp.left_valid else np.nan
+                )
+                row[ix["zmp_right_x"] : ix["zmp_right_x"] + 2] = (
+                    zmp.zmp_right if zmp.right_valid else np.nan
+                )
+                row[ix["w_left"]] = zmp.w_left
+                row[ix["w_right"]] = zmp.w_right
+                row[ix["alpha"]] = zmp.alpha
+                row[ix["zmp_err_x"] : ix["zmp_err_x"] + 2] = zmp.error
+                row[ix["zmp_valid"]] = float(zmp.valid)
+            row[ix["push_x"] : ix["push_x"] + 2] = sim.pushing()[:2]
+            row[ix["torso_height"]] = sim.torso_height()
+            row[ix["torso_tilt"]] = sim.torso_tilt()
+            row[ix["tick_us"]] = tick_us[k]
+            row[ix["saturated"]] = ctrl.info.saturated
+        bar.update(k + 1)
+        if sim.fell():
+            fall_time = t
+            break
+    bar.close()
+    wall = time.perf_counter() - wall0
+    if recorder is not None:
+        recorder.close()
+    done = k + 1
+    summary = _summary(
+        scenario, done, dt, wall, tick_us[:done], zmp_err[:done], com_err[:done],
+        feet_pos[:done], feet_ori[:done], nan_commands, limit_violations, fall_time,
+        sim.clipped_commands, log,
+    )
+    if out is not None:
+        write_outputs(out, log, summary)
+    return summary
+
+
+def _rms(x: np.ndarray) -> float:
+    x = x[np.isfinite(x)]
+    return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
+
+
+def _max(x: np.ndarray) -> float:
+    x = x[np.isfinite(x)]
+    return float(np.max(x)) if x.size else float("nan")
+
+
+def _summary(
+    sc: Scenario, ticks: int, dt: float, wall: float, tick_us: np.ndarray, zmp_err: np.ndarray,
+    com_err: np.ndarray, feet_pos: np.ndarray, feet_ori: np.ndarray, nan_commands: int,
+    limit_violations: int, fall_time: float | None, clipped: int, log: RunLog,
+) -> dict[str, Any]:
+    summary: dict[str, Any] = {
+        "scenario": sc.kind,
+        "zmp_mode": sc.zmp,
+        "duration_s": ticks * dt,
+        "fell": fall_time is not None,
+        "fall_time_s": fall_time,
+        "ticks": ticks,
+        "nan_commands": nan_commands,
+        "limit_violations": limit_violations,
+        "clipped_commands": clipped,
+        "tick_us_median": float(np.median(tick_us)),
+        "tick_us_p99": float(np.percentile(tick_us, 99)),
+        "real_time_factor": ticks * dt / max(wall, 1e-9),
+        "com_err_rms_m": _rms(com_err),
+        "com_err_max_m": _max(com_err),
+        "feet_pos_err_max_m": _max(feet_pos),
+        "feet_ori_err_max_rad": _max(feet_ori),
+        "zmp_err_rms_m": _rms(zmp_err),
+        "zmp_err_max_m": _max(zmp_err),
+        "fall_criteria": "torso CoM below 60 % of its start height, or torso tilt > 0.8 rad",
+    }
+    if sc.push.force > 0:
+        end = sc.push.at + sc.push.duration
+        t = np.arange(ticks) * dt
+        after = t >= end
+        outside = after & ~(np.nan_to_num(zmp_err, nan=1.0) < ZMP_RECOVERY_BAND)
+        if fall_time is not None:
+            recovery = None
+        elif not np.any(outside):
+            recovery = 0.0
+        else:
+            last = t[np.flatnonzero(outside)[-1]]
+            recovery = float(last + dt - end) if last + dt < t[-1] else None
+        summary.update(
+            push_force_n=sc.push.force,
+            push_direction_deg=sc.push.direction,
+            push_duration_s=sc.push.duration,
+            push_impulse_ns=sc.push.impulse,
+            zmp_recovery_time_s=recovery,
+            zmp_err_peak_after_push_m=_max(zmp_err[t >= sc.push.at]),
+        )
+    if sc.kind == "squat":
+        period = 1.0 / sc.frequency if sc.frequency > 0 else 0.0
+        summary["periodicity_rad"] = _periodicity(log, period)
+    summary["settings"] = asdict(sc)
+    return summary
+
+
+def _periodicity(log: RunLog, period: float) -> float | None:
+    """max |q(t) − q(t − T)| over the last period: how periodic the joint motion became."""
+    t = log.col("time")
+    if period <= 0 or t.size < 3 or t[-1] < 2 * period:
+        return None
+    q = log.data[: log.n, 1 : 1 + sum(c.startswith("q_") for c in log.columns)]
+    last = t >= t[-1] - period
+    worst = 0.0
+    for j in range(q.shape[1]):
+        back = np.interp(t[last] - period, t, q[:, j])
+        worst = max(worst, float(np.max(np.abs(q[last, j] - back))))
+    return worst
+
+
+def write_outputs(out: Path, log: RunLog, summary: dict[str, Any]) -> None:
+    """``log.csv``, ``summary.json`` and the figures into ``out``."""
+    from wbc.plots.figures import save_figures
+
+    out.mkdir(parents=True, exist_ok=True)
+    log.write_csv(out / "log.csv")
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    save_figures(log.as_dict(), out, title=_title(summary))
+
+
+def _title(summary: dict[str, Any]) -> str:
+    title = f"{summary['scenario']} (ZMP regulation: {summary['zmp_mode']})"
+    if "push_force_n" in summary:
+        title += (f", push {summary['push_force_n']:g} N × {summary['push_duration_s']:g} s "
+                  f"at {summary['push_direction_deg']:g}°")
+    return title

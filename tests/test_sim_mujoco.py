@@ -1,0 +1,257 @@
+"""Tests of the MuJoCo simulation of HOAP-3 with the servos holding the stance (no controller).
+
+Figures measured on this model (1 ms physics, friction 0.8, no noise), which the tolerances
+below leave room around: after settle(1.0) the 8 sensors sum to m·g within 0.01 %, the feet
+carry 43.5 / 43.0 N, each foot's ZMP sits ≈ 1 mm behind and ≈ 7.5 mm inside its sole centre,
+the largest encoder sag is 11 mrad (ankle pitch; shoulders 9 mrad), the pads sink 0.2-0.4 mm.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+
+import mujoco
+import numpy as np
+import pytest
+
+from wbc.exceptions import InvalidConfiguration, ModelError, WbcError
+from wbc.model.robot import SIDES, RobotModel
+from wbc.sim import RobotInterface, RobotState
+from wbc.sim.mujoco_backend import FALL_HEIGHT_RATIO, FALL_TILT, MujocoRobot, SimulationError
+
+G = 9.81
+SAG_MAX = 0.02
+"""[rad] largest allowed |q_measured − q_command| at rest (measured: 11 mrad, ankle pitch)."""
+
+
+@pytest.fixture
+def sim(robot: RobotModel) -> MujocoRobot:
+    """A fresh simulation, settled for 1 s at the stance."""
+    s = MujocoRobot(robot)
+    s.settle(1.0)
+    return s
+
+
+def foot_zmp(robot: RobotModel, forces: dict[str, np.ndarray], side: str) -> np.ndarray:
+    """Σ f_i s_i / Σ f_i in the sole frame [m]."""
+    f = forces[side]
+    return f @ robot.feet[side].sensor_xy / f.sum()
+
+
+def front_load(forces: dict[str, np.ndarray]) -> float:
+    """Load on the four front sensors (ch0, ch1 of each foot) [N]."""
+    return float(sum(forces[side][:2].sum() for side in SIDES))
+
+
+def test_implements_the_interface(sim: MujocoRobot, robot: RobotModel) -> None:
+    assert isinstance(sim, RobotInterface)
+    assert sim.dt == pytest.approx(0.001)
+    assert sim.joint_names == robot.joint_names
+    state = sim.read()
+    assert isinstance(state, RobotState)
+    assert state.q.shape == state.dq.shape == (robot.n,)
+    assert all(state.forces[s].shape == (4,) for s in SIDES)
+    assert state.gyro.shape == state.accel.shape == (3,)
+
+
+def test_interface_does_not_import_mujoco() -> None:
+    code = "import sys, wbc.sim, wbc.sim.interface; sys.exit('mujoco' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
+
+
+def test_stands_at_stance_without_a_controller(sim: MujocoRobot) -> None:
+    h0 = sim.initial_torso_height
+    sim.run(3.0)
+    assert abs(sim.torso_height() - h0) < 0.01
+    assert sim.torso_tilt() < 0.05
+    assert not sim.fell()
+    assert sim.clipped_commands == 0
+
+
+def test_forces_carry_the_weight_evenly(sim: MujocoRobot, robot: RobotModel) -> None:
+    state = sim.read()
+    weight = robot.total_mass * G
+    loads = {side: float(state.forces[side].sum()) for side in SIDES}
+    assert sum(loads.values()) == pytest.approx(weight, rel=0.02)
+    assert loads["left"] == pytest.approx(loads["right"], rel=0.05)
+    for side in SIDES:
+        assert np.all(state.forces[side] > 0)
+        xy = robot.feet[side].sensor_xy
+        zmp = foot_zmp(robot, state.forces, side)
+        assert np.all(zmp > xy.min(axis=0)) and np.all(zmp < xy.max(axis=0))
+    depth = sim.pad_penetration()
+    assert all(0 < d.max() < 0.001 for d in depth.values())
+
+
+def test_imu_at_rest(sim: MujocoRobot) -> None:
+    state = sim.read()
+    assert np.linalg.norm(state.accel) == pytest.approx(G, rel=0.01)
+    assert state.accel[2] > 0.99 * G
+    assert np.abs(state.gyro).max() < 0.02
+
+
+def test_encoders_follow_the_command_within_the_sag(sim: MujocoRobot) -> None:
+    state = sim.read()
+    sag = state.q - sim.q_ref
+    assert np.abs(sag).max() < SAG_MAX
+    assert np.abs(state.dq).max() < 0.05
+
+
+def test_forward_push_moves_the_zmp_forward_and_is_survived(
+    sim: MujocoRobot, robot: RobotModel
+) -> None:
+    before = sim.read().forces
+    start = sim.time + 0.01
+    push = sim.push([15.0, 0.0, 0.0], start, 0.1)
+    assert push.impulse[0] == pytest.approx(1.5)
+    front, zmp_x = [], []
+    while sim.time < start + 0.1:
+        sim.step()
+        if sim.time > start:
+            assert sim.pushing()[0] == pytest.approx(15.0)
+            f = sim.read().forces
+            front.append(front_load(f))
+            zmp_x.append(foot_zmp(robot, f, "left")[0])
+    assert max(front) > front_load(before) + 20.0  # measured: 44 → 78 N
+    assert max(zmp_x) > foot_zmp(robot, before, "left")[0] + 0.02
+    sim.run(0.01)
+    assert np.all(sim.pushing() == 0.0)
+    for _ in range(20):
+        sim.run(0.1)
+        assert not sim.fell()
+    assert sim.torso_tilt() < 0.05
+
+
+def test_strong_push_is_a_fall(sim: MujocoRobot) -> None:
+    sim.push([60.0, 0.0, 0.0], duration=0.3)
+    fallen = False
+    for _ in range(15):
+        sim.run(0.1)
+        fallen = fallen or sim.fell()
+    assert fallen
+    assert sim.torso_tilt() > FALL_TILT or sim.torso_height() < FALL_HEIGHT_RATIO * sim.initial_torso_height
+    assert sim.torso_tilt() > 1.0  # it lies on the floor, not in it
+    assert sim.torso_height() > 0.0
+
+
+def test_force_noise_is_seeded(robot: RobotModel) -> None:
+    def readings(seed: int) -> np.ndarray:
+        s = MujocoRobot(robot, force_noise_std=0.5, encoder_noise_std=1e-3, seed=seed)
+        out = []
+        for _ in range(50):
+            s.step()
+            r = s.read()
+            assert np.array_equal(r.forces["left"], s.read().forces["left"])  # stable per tick
+            out.append(np.concatenate([r.forces["left"], r.forces["right"], r.q]))
+        return np.array(out)
+
+    a, b, c = readings(3), readings(3), readings(4)
+    assert np.array_equal(a, b)
+    assert not np.allclose(a, c)
+    noiseless = MujocoRobot(robot)
+    true = []
+    for _ in range(50):
+        noiseless.step()
+        t = noiseless.true_forces()
+        true.append(np.concatenate([t["left"], t["right"]]))
+    assert np.std(a[:, :8] - np.array(true)) == pytest.approx(0.5, rel=0.2)
+
+
+def test_time_advances_by_dt(robot: RobotModel) -> None:
+    s = MujocoRobot(robot, physics_dt=0.0005, control_dt=0.002)
+    assert s.n_substeps == 4 and s.dt == pytest.approx(0.002)
+    t0 = s.time
+    for k in range(1, 11):
+        s.step()
+        assert s.time == pytest.approx(t0 + k * 0.002, abs=1e-12)
+        assert s.read().t == pytest.approx(s.time)
+    s.reset()
+    assert s.time == 0.0
+
+
+def test_out_of_range_commands_are_clipped_and_counted(sim: MujocoRobot, robot: RobotModel) -> None:
+    q = sim.posture()
+    knee = robot.joint_index("l_knee")
+    q[knee] = robot.upper[knee] + 0.5
+    sim.command(q)
+    sim.command(sim.posture())  # back in range, not counted
+    sim.command(q)
+    assert sim.clipped_commands == 2
+    assert sim.clipped_per_joint[knee] == 2 and sim.clipped_per_joint.sum() == 2
+    assert sim.q_ref[knee] == pytest.approx(robot.upper[knee])
+
+
+def test_wrong_input_raises_wbc_errors(sim: MujocoRobot, robot: RobotModel) -> None:
+    with pytest.raises(SimulationError):
+        sim.push([np.nan, 0.0, 0.0], sim.time, 0.1)
+    with pytest.raises(SimulationError):
+        sim.push([1.0, 0.0, 0.0], sim.time, 0.0)
+    with pytest.raises(SimulationError):
+        sim.push([1.0, 0.0, 0.0, 0.0])
+    with pytest.raises(InvalidConfiguration):
+        sim.command(np.full(robot.n, np.nan))
+    with pytest.raises(InvalidConfiguration):
+        sim.command(np.zeros(3))
+    with pytest.raises(ModelError):
+        sim.reset("no_such_keyframe")
+    with pytest.raises(SimulationError):
+        MujocoRobot(robot, physics_dt=0.002)
+    with pytest.raises(SimulationError):
+        MujocoRobot(robot, physics_dt=0.001, control_dt=0.0015)
+    assert issubclass(SimulationError, WbcError)
+
+
+def test_ground_truth_is_consistent(sim: MujocoRobot) -> None:
+    pos, quat = sim.base_pose()
+    assert np.linalg.norm(quat) == pytest.approx(1.0)
+    com = sim.com_world()
+    assert 0.25 < com[2] < pos[2] + 0.05
+    assert np.hypot(*com[:2]) < 0.01  # over the middle of the feet (keyframe centred at origin)
+
+
+def test_launch_viewer_needs_a_display(sim: MujocoRobot, monkeypatch: pytest.MonkeyPatch) -> None:
+    from wbc.sim.mujoco_backend import launch_viewer
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    if sys.platform.startswith("linux"):
+        with pytest.raises(SimulationError, match="display"):
+            launch_viewer(sim)
+
+
+def test_video_recorder_writes_frames(sim: MujocoRobot, tmp_path) -> None:
+    from wbc.sim.mujoco_backend import VideoRecorder
+
+    if os.environ.get("MUJOCO_GL") not in (None, "egl", "glfw", "osmesa"):
+        pytest.skip("unknown MUJOCO_GL")
+    with VideoRecorder(sim, tmp_path / "stand.mp4", fps=30, width=160, height=120) as rec:
+        for _ in range(100):  # 0.1 s → 3 or 4 frames
+            sim.step()
+            rec.capture()
+    assert rec.frames in (3, 4)
+    out = rec.output
+    if out.suffix == ".mp4":
+        assert out.stat().st_size > 0
+    else:
+        assert len(list(out.glob("frame_*.png"))) == rec.frames
+
+
+def test_real_time_factor(sim: MujocoRobot, capsys: pytest.CaptureFixture[str]) -> None:
+    n = 2000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(sim.model, sim.data)
+    physics = n * sim.physics_dt / (time.perf_counter() - t0)
+    q = sim.posture()
+    t0 = time.perf_counter()
+    for _ in range(n):
+        sim.read()
+        sim.command(q)
+        sim.step()
+    loop = n * sim.dt / (time.perf_counter() - t0)
+    with capsys.disabled():
+        print(f"\nreal-time factor: physics alone {physics:.1f}x, read+command+step {loop:.1f}x")
+    assert physics > 1.0
