@@ -110,7 +110,7 @@ def test_forward_push_moves_the_zmp_forward_and_is_survived(
     front, zmp_x = [], []
     while sim.time < start + 0.1:
         sim.step()
-        if sim.time > start:
+        if start <= sim.time - 0.5 * sim.dt < start + 0.1:  # the last step was inside the push
             assert sim.pushing()[0] == pytest.approx(15.0)
             f = sim.read().forces
             front.append(front_load(f))

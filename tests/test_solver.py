@@ -375,7 +375,8 @@ def test_reference_follows_the_recursion_when_damped(seed: int) -> None:
             np.testing.assert_allclose(res.projectors[k], P, atol=1e-12)
             assert np.abs(P @ P - P).max() > 1e-6  # damping is active
         np.testing.assert_allclose(res.dq_levels[k], dq, atol=1e-12)
-    np.testing.assert_allclose(RecursiveSolver(N).solve(levels), res.dq, atol=1e-10, rtol=0)
+    np.testing.assert_allclose(RecursiveSolver(N).solve(levels), res.dq,
+                               atol=1e-8 * max(1.0, np.abs(res.dq).max()), rtol=0)
 
 
 def test_result_structure() -> None:
@@ -392,19 +393,40 @@ def test_result_structure() -> None:
 # --------------------------------------------------------------------------- fast solver
 
 
-@pytest.mark.parametrize("seed", range(30))
+@pytest.mark.parametrize("seed", range(40))
 def test_fast_solver_matches_reference(seed: int) -> None:
+    """Random stacks (2-5 levels, rows 2-6, n = 28), full rank or rank-deficient: 1e-10."""
     rng = np.random.default_rng(500 + seed)
     levels = random_stack(
         rng,
         int(rng.integers(2, 6)),
         identity_last=bool(seed % 2),
-        rank_deficient=seed % 3 != 0,
-        near_singular=seed % 5 < 2,
+        rank_deficient=seed % 4 != 0,
     )
     ref = solve_recursive(levels, N).dq
     fast = RecursiveSolver(N).solve(levels)
     np.testing.assert_allclose(fast, ref, atol=1e-10, rtol=0)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_fast_solver_matches_reference_in_damping_zone(seed: int) -> None:
+    """Every Jacobian has a singular value in (0, ε): agreement to 1e-8 relative to
+    max(1, ‖Δq‖∞). 1e-10 is not to be had here: an error δ in Δq_{k-1} comes out of level k as
+    J̃_k⁺ J_k δ, up to ‖J̃⁺‖‖J‖ ≈ 29·7 ≈ 200 times larger, so the round-off of the two product
+    orders (≈ 1e-14) grows to ≈ 1e-9 over 5 levels (measured worst over 1000 stacks per depth:
+    2e-11, 3e-10, 7e-10, 1.2e-9 relative for 2-5 levels; 3e-12 absolute for the stacks of the
+    test above, where damping is inactive)."""
+    rng = np.random.default_rng(800 + seed)
+    levels = random_stack(
+        rng,
+        int(rng.integers(2, 6)),
+        identity_last=bool(seed % 2),
+        rank_deficient=seed % 3 != 0,
+        near_singular=True,
+    )
+    ref = solve_recursive(levels, N).dq
+    fast = RecursiveSolver(N).solve(levels)
+    np.testing.assert_allclose(fast, ref, atol=1e-8 * max(1.0, np.abs(ref).max()), rtol=0)
 
 
 @pytest.mark.parametrize("damping, threshold", [(0.0, 0.0), (0.02, 0.04), (0.5, 1.0), (0.1, 0.0)])

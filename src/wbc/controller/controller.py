@@ -21,6 +21,7 @@ import numpy as np
 
 from wbc.exceptions import InvalidConfiguration, SensorError, SolverError, TaskDefinitionError
 from wbc.model.kinematics import Kinematics
+from wbc.controller.sag import SagCompensation
 from wbc.model.robot import SIDES, RobotModel
 from wbc.sensing.zmp import ZmpEstimator, ZmpMeasurement
 from wbc.solver.recursive import RecursiveSolver, StackLevel
@@ -66,6 +67,7 @@ class WholeBodyController:
         zmp_estimator: ZmpEstimator | None = None,
         blend_time: float = 0.5,
         solver: RecursiveSolver | None = None,
+        sag_compensation: SagCompensation | None = None,
     ):
         if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0):
             raise InvalidConfiguration(f"control period dt must be > 0 [s], got {dt!r}")
@@ -77,6 +79,7 @@ class WholeBodyController:
         )
         self.solver = solver or RecursiveSolver(robot.n)
         self.blend_time = float(blend_time)
+        self.sag_compensation = sag_compensation
         self._tasks: list[Task] = []
         self._check_stack(list(tasks))
         self._tasks = list(tasks)
@@ -222,6 +225,8 @@ class WholeBodyController:
         if not np.all(np.isfinite(dq)):
             info.faults.append("solver_nonfinite")
             dq = np.zeros(self.robot.n)
+        if self.sag_compensation is not None:
+            dq = dq + self.sag_compensation.update(self.kin, forces)
         self._apply_limits(arr, dq)
         t4 = time.perf_counter_ns()
         timings = info.timings_ns

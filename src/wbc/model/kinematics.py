@@ -50,6 +50,11 @@ class Kinematics:
         """The foot that is not the reference."""
         return "right" if self._ref == "left" else "left"
 
+    @property
+    def q_full(self) -> np.ndarray:
+        """Pinocchio configuration of the last update (identity base, then ``q``)."""
+        return self._q_full
+
     def set_reference_foot(self, side: str) -> None:
         """Switch the reference foot (``"left"`` or ``"right"``)."""
         if side not in SIDES:

@@ -59,6 +59,7 @@ class RobotModel:
     imu_frame: str | None = None
     torso_frame: str | None = None
     joint_limit_task_joints: tuple[str, ...] = ()
+    servo_stiffness: np.ndarray | None = None
     config: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @property
@@ -270,6 +271,8 @@ def robot_from_config(config: dict[str, Any], base_dir: Path = Path()) -> RobotM
         feet[side] = Foot(side, sole, np.array(xy), tuple(names))
 
     n = len(joint_names)
+    servo_cfg = config.get("servo_stiffness")
+    servo = None if servo_cfg is None else _per_joint(servo_cfg, joint_names, "servo_stiffness")
     vlim_cfg = config.get("velocity_limit")
     if vlim_cfg is None:
         vlim = np.array(model.velocityLimit[6:], dtype=float)
@@ -310,5 +313,22 @@ def robot_from_config(config: dict[str, Any], base_dir: Path = Path()) -> RobotM
         imu_frame=frame(imu, "imu") if imu else None,
         torso_frame=frame(torso, "torso") if torso else None,
         joint_limit_task_joints=jl_joints,
+        servo_stiffness=servo,
         config=dict(config),
     )
+
+
+def _per_joint(value: Any, joint_names: tuple[str, ...], what: str) -> np.ndarray:
+    """A scalar, or ``{default: x, joint: y, ...}``, as one positive value per joint."""
+    if isinstance(value, dict):
+        for key in value:
+            if key != "default" and key not in joint_names:
+                raise JointNotFound(str(key), list(joint_names))
+        if "default" not in value and any(j not in value for j in joint_names):
+            raise ModelError(f"robot configuration: {what} needs a 'default' or every joint")
+        arr = np.array([float(value.get(j, value.get("default", 0.0))) for j in joint_names])
+    else:
+        arr = np.full(len(joint_names), float(value))
+    if np.any(~(arr > 0)) or np.any(~np.isfinite(arr)):
+        raise ModelError(f"robot configuration: {what} must be finite and > 0")
+    return arr

@@ -172,7 +172,7 @@ def build_scene(robot: RobotModel, friction: float = 0.8) -> mujoco.MjSpec:
     )
     base = spec.bodies[1] if len(spec.bodies) > 1 else world
     target = np.array([0.0, 0.0, -0.05])
-    for name, eye in (("track", [0.9, -0.75, 0.15]), ("side", [0.0, -1.2, 0.0])):
+    for name, eye in (("track", [0.75, -0.6, 0.12]), ("side", [0.0, -1.0, 0.0])):
         eye_arr = np.array(eye)
         base.add_camera(
             name=name,
@@ -571,6 +571,29 @@ class MujocoRobot:
         return renderer.render()
 
 
+def _has_display() -> bool:
+    return not sys.platform.startswith("linux") or bool(
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    )
+
+
+def _ensure_offscreen_gl() -> None:
+    """Without a display, make MuJoCo's Renderer use EGL even if mujoco was imported before
+    this module set MUJOCO_GL (its GL backend is chosen at import time)."""
+    if _has_display() or os.environ.get("MUJOCO_GL", "egl").lower() not in ("egl", ""):
+        return
+    try:
+        from mujoco.rendering.classic import gl_context
+
+        if getattr(gl_context.GLContext, "__module__", "").startswith("mujoco.egl"):
+            return
+        from mujoco.egl import GLContext
+
+        gl_context.GLContext = GLContext
+    except (ImportError, RuntimeError, AttributeError):  # leave it; Renderer will say why
+        pass
+
+
 class VideoRecorder:
     """Record a `MujocoRobot` at ``fps`` frames per simulated second: call `capture` every step.
 
@@ -598,6 +621,7 @@ class VideoRecorder:
         self.path = Path(path)
         self.fps = float(fps)
         self.camera = camera
+        _ensure_offscreen_gl()
         try:
             self._renderer = mujoco.Renderer(sim.model, height=height, width=width)
         except Exception as exc:
@@ -666,9 +690,7 @@ def launch_viewer(sim: MujocoRobot) -> Any:
     Use: ``with launch_viewer(sim) as v: while v.is_running(): sim.step(); v.sync()``.
     Raises SimulationError without a display.
     """
-    if sys.platform.startswith("linux") and not (
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    ):
+    if not _has_display():
         raise SimulationError(
             "no display (DISPLAY/WAYLAND_DISPLAY unset): the viewer needs one; record a video "
             "with VideoRecorder instead"

@@ -24,8 +24,9 @@ rows (σ ≈ 1) are never damped.
 
 Cost: for J of shape (m, n) with m ≤ 6 ≪ n = 28 everything goes through the m×m Gram matrix
 J Jᵀ = U diag(σ²) Uᵀ (``np.linalg.eigh``), and J⁺ = Jᵀ U diag(1/(σ² + λ²)) Uᵀ: no n×n SVD.
-The price is accuracy: σ² is resolved to ≈ (m + n)·eps·σ_max², so singular values below
-≈ 3e-7 σ_max are treated as zero (rank deficiency), as are those below ``rank_tol``.
+The σ_i are recomputed as ‖Jᵀ u_i‖, which keeps the accuracy of an SVD (relative error
+≈ eps·σ_max/σ_i instead of eps·(σ_max/σ_i)² for the eigenvalues of J Jᵀ). Rank deficiency:
+singular values below 1e-10·σ_max, or ≤ ``rank_tol``, are treated as exactly zero.
 """
 
 from __future__ import annotations
@@ -55,7 +56,8 @@ DEFAULT_THRESHOLD = 0.04
 DEFAULT_RANK_TOL = 1e-9
 """Singular values at or below this (same units as J) are treated as exactly zero."""
 
-_EPS = float(np.finfo(np.float64).eps)
+_SV_RTOL = 1e-10
+"""Singular values below this fraction of σ_max are treated as zero (numerical rank)."""
 _SAFE_LO = 1e-100
 _SAFE_HI = 1e100
 
@@ -100,17 +102,21 @@ def _pinv_t(J: np.ndarray, scale: float, damping: float, threshold: float,
     """(J⁺)ᵀ, shape (m, n), for a finite J whose largest |entry| is ``scale``.
 
     J is divided by c = scale only when scale is extreme, so that J Jᵀ cannot overflow;
-    the weights are then 1/(c σ'² + λ²/c) with σ = c σ'. The m ≤ 6 weights are computed on
-    Python floats: cheaper than a dozen NumPy calls on 6-element arrays.
+    the weights are then 1/(c σ'² + λ²/c) with σ = c σ'. W = Uᵀ J has rows σ_i v_iᵀ, so
+    (J⁺)ᵀ = U diag(w) W. σ_i² is taken as ‖W_i‖² rather than as the eigenvalue: the eigenvalues
+    of J Jᵀ are only accurate to eps·σ_max², the row norms (Rayleigh quotients, second-order in
+    the eigenvector error) to eps·σ_max·σ_i, as good as an SVD of J. The m ≤ 6 weights are
+    computed on Python floats: cheaper than a dozen NumPy calls on 6-element arrays.
     """
     m = J.shape[0]
     if m == 0 or scale == 0.0:
         return np.zeros_like(J)
     c = 1.0 if _SAFE_LO < scale < _SAFE_HI else scale
     Js = J if c == 1.0 else J / c
-    s2, U = np.linalg.eigh(Js @ Js.T)
-    values = s2.tolist()
-    floor = 10.0 * (m + J.shape[1]) * _EPS * max(values[-1], 0.0)
+    U = np.linalg.eigh(Js @ Js.T)[1]
+    W = U.T @ Js
+    values = np.einsum("ij,ij->i", W, W).tolist()
+    floor = _SV_RTOL * _SV_RTOL * max(values)
     damped = damping > 0.0 and threshold > 0.0
     lam2_c = damping * damping / c
     w = [0.0] * m
@@ -126,7 +132,7 @@ def _pinv_t(J: np.ndarray, scale: float, damping: float, threshold: float,
             den += lam2_c * (1.0 - r * r)
         if den > 0.0:
             w[i] = 1.0 / den
-    return (U * w) @ (U.T @ Js)
+    return (U * w) @ W
 
 
 def damped_pinv(

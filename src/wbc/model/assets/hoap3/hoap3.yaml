@@ -22,3 +22,7 @@ joint_limit_task_joints: [
   l_shoulder_pitch, l_shoulder_roll, l_shoulder_yaw, l_elbow, l_wrist_yaw,
   r_shoulder_pitch, r_shoulder_roll, r_shoulder_yaw, r_elbow, r_wrist_yaw]
 default_posture: stance          # a keyframe of hoap3.xml
+# [N m/rad] proportional gains of the joint servos, for the servo-sag compensation. They match
+# the position actuators of hoap3.xml (a test checks it); on the real robot they are identified.
+servo_stiffness: {default: 50.0, neck_yaw: 5.0, neck_pitch: 5.0, neck_roll: 5.0,
+                  l_wrist_yaw: 5.0, l_gripper: 5.0, r_wrist_yaw: 5.0, r_gripper: 5.0}
