@@ -255,3 +255,10 @@ def test_real_time_factor(sim: MujocoRobot, capsys: pytest.CaptureFixture[str]) 
     with capsys.disabled():
         print(f"\nreal-time factor: physics alone {physics:.1f}x, read+command+step {loop:.1f}x")
     assert physics > 1.0
+
+
+def test_floor_friction_is_the_parameter(robot: RobotModel) -> None:
+    s = MujocoRobot(robot, friction=0.3)
+    s.run(0.01)
+    assert s.data.ncon == 8  # the eight pads, nothing else touches the floor
+    assert np.allclose(s.data.contact.friction[:, 0], 0.3)

@@ -289,11 +289,19 @@ class MujocoRobot:
         self._other_act = np.array([a for a in range(m.nu) if a not in set(self._act)], dtype=int)
 
         self._floor = obj_id(mujoco.mjtObj.mjOBJ_GEOM, _FLOOR, "geom")
-        self._pad_side: dict[int, tuple[str, int]] = {}
+        # _pad_slot[geom] = index of the pad in the flat (left sensors, right sensors) vector,
+        # -1 for other geoms; the extra last entry maps "no pad" (-1) to -1.
+        self._pad_slot = np.full(m.ngeom + 1, -1, dtype=int)
+        self._side_slices: dict[str, slice] = {}
+        slot = 0
         for side in SIDES:
-            for k, pad in enumerate(_side_pads(robot, side)):
-                self._pad_side[obj_id(mujoco.mjtObj.mjOBJ_GEOM, pad, "pad geom")] = (side, k)
-        self._n_sensors = {side: len(robot.feet[side].sensor_frames) for side in SIDES}
+            pads = _side_pads(robot, side)
+            for pad in pads:
+                self._pad_slot[obj_id(mujoco.mjtObj.mjOBJ_GEOM, pad, "pad geom")] = slot
+                slot += 1
+            self._side_slices[side] = slice(slot - len(pads), slot)
+        self._n_pads = slot
+        self._force_buf = np.zeros(6)
 
         torso = robot.torso_frame or "torso"
         body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, torso)
@@ -509,33 +517,39 @@ class MujocoRobot:
         return self.data.xfrc_applied[self._torso, :3].copy()
 
     # --- ground truth -------------------------------------------------------------------------
+    def _pad_contacts(self) -> tuple[np.ndarray, np.ndarray]:
+        """Indices of the pad-floor contacts and their pads' slots."""
+        d = self.data
+        if d.ncon == 0:
+            empty = np.zeros(0, dtype=int)
+            return empty, empty
+        geom = d.contact.geom
+        other = np.where(
+            geom[:, 0] == self._floor, geom[:, 1], np.where(geom[:, 1] == self._floor, geom[:, 0], -1)
+        )
+        slots = self._pad_slot[other]
+        idx = np.flatnonzero(slots >= 0)
+        return idx, slots[idx]
+
+    def _split(self, flat: np.ndarray) -> dict[str, np.ndarray]:
+        return {side: flat[sl].copy() for side, sl in self._side_slices.items()}
+
     def true_forces(self) -> dict[str, np.ndarray]:
         """Noise-free pad normal forces [N], side → (4,), sensor order; never negative."""
-        forces = {side: np.zeros(self._n_sensors[side]) for side in SIDES}
-        d = self.data
-        buf = np.zeros(6)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            pad = g1 if g2 == self._floor else g2 if g1 == self._floor else -1
-            if pad in self._pad_side:
-                mujoco.mj_contactForce(self.model, d, i, buf)
-                side, k = self._pad_side[pad]
-                forces[side][k] += max(buf[0], 0.0)
-        return forces
+        flat = np.zeros(self._n_pads)
+        buf = self._force_buf
+        for i, slot in zip(*self._pad_contacts(), strict=True):
+            mujoco.mj_contactForce(self.model, self.data, int(i), buf)
+            flat[slot] += max(buf[0], 0.0)
+        return self._split(flat)
 
     def pad_penetration(self) -> dict[str, np.ndarray]:
         """Depth of each pad into the floor [m] (≥ 0; 0 when it does not touch), sensor order."""
-        depth = {side: np.zeros(self._n_sensors[side]) for side in SIDES}
-        d = self.data
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            pad = g1 if g2 == self._floor else g2 if g1 == self._floor else -1
-            if pad in self._pad_side:
-                side, k = self._pad_side[pad]
-                depth[side][k] = max(depth[side][k], -float(c.dist))
-        return depth
+        flat = np.zeros(self._n_pads)
+        idx, slots = self._pad_contacts()
+        if idx.size:
+            np.maximum.at(flat, slots, -self.data.contact.dist[idx])
+        return self._split(flat)
 
     def base_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Floating-base position [m] and orientation quaternion (w, x, y, z), world frame."""
