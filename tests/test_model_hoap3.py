@@ -229,8 +229,8 @@ def test_joint_matches_facts(robot: RobotModel, facts: dict, index: int) -> None
     jid = model.getJointId(name)
     assert jid < model.njoints, name
     # parent
-    parent = model.names[model.parents[jid]]
-    assert parent == ("root" if fj["parent"] == "root" else fj["parent"]), name
+    parent = model.names[model.parents[jid]]  # the MJCF's free joint is named "root", as the facts' root
+    assert parent == fj["parent"], name
     # origin: a plain offset, no rotation
     placement = model.jointPlacements[jid]
     np.testing.assert_allclose(placement.translation, fj["origin"], atol=1e-12, err_msg=name)

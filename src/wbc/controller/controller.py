@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from wbc.controller.sag import SagCompensation
 from wbc.exceptions import InvalidConfiguration, SensorError, SolverError, TaskDefinitionError
 from wbc.model.kinematics import Kinematics
-from wbc.controller.sag import SagCompensation
 from wbc.model.robot import SIDES, RobotModel
 from wbc.sensing.zmp import ZmpEstimator, ZmpMeasurement
 from wbc.solver.recursive import RecursiveSolver, StackLevel

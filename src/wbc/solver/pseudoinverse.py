@@ -16,11 +16,13 @@ Closed-form bound (r = λ_max/ε < 1/√2): sup g = 1/(2 λ_max √(1 − r²)),
 
 Defaults, for the HOAP-3 (0.6 m tall, thigh and shank 0.105 m): task rows are position errors
 (Jacobian singular values in m/rad, typically 0.05-0.3 m/rad) or orientation errors (rad/rad,
-≈ 1). The direction lost with straight knees has σ ≈ √2·0.105·sin(θ_knee/2), about 0.025 m/rad
-at the 20° stance and → 0 at full stretch. ε = 0.04 m/rad starts damping only in that
-near-singular direction (mildly at the stance, -25 % gain there), λ_max = 0.02 m/rad caps the gain
-at ≈ 29 rad/m: a 5 mm error can ask for at most ≈ 0.14 rad, whatever the posture. Orientation
-rows (σ ≈ 1) are never damped.
+≈ 1). The direction lost with straight knees has, by a two-link leg estimate (to be checked on
+the model), σ ≈ √2·0.105·sin(θ_knee/2): ≈ 0.025 m/rad at the 20° stance, → 0 at full stretch.
+ε = 0.04 m/rad damps only that near-singular direction (mildly at the stance: gain 29 instead of
+40 rad/m), λ_max = 0.02 m/rad caps the gain at ≈ 29 rad/m: a 5 mm error can ask for at most
+≈ 0.14 rad, whatever the posture. Orientation rows (σ ≈ 1) are never damped. For comparison,
+a constant λ = 0.01 (method.md's first simulation) caps the gain at 50 rad/m and damps every
+direction a little.
 
 Cost: for J of shape (m, n) with m ≤ 6 ≪ n = 28 everything goes through the m×m Gram matrix
 J Jᵀ = U diag(σ²) Uᵀ (``np.linalg.eigh``), and J⁺ = Jᵀ U diag(1/(σ² + λ²)) Uᵀ: no n×n SVD.

@@ -1,0 +1,35 @@
+"""The ``wbc`` command: output, exit codes, one-line errors."""
+
+from __future__ import annotations
+
+import json
+
+from wbc.cli import main
+
+
+def test_model_prints_joints_mass_and_soles(capsys):
+    assert main(["model"]) == 0
+    out = capsys.readouterr().out
+    assert "l_hip_yaw" in out and "r_gripper" in out
+    assert "total mass: 8.822" in out
+    assert "left  sole" in out
+
+
+def test_unknown_robot_is_one_line_and_exit_2(capsys):
+    assert main(["model", "--robot", "nope"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown robot 'nope'" in err[0]
+
+
+def test_out_of_range_option_is_one_line_and_exit_2(capsys, tmp_path):
+    assert main(["run", "stand", "--duration", "-3", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "duration" in err[0]
+
+
+def test_run_stand_writes_summary(tmp_path, capsys):
+    code = main(["run", "stand", "--duration", "0.5", "--out", str(tmp_path), "--quiet"])
+    assert code == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["scenario"] == "stand" and not summary["fell"]
+    assert "stayed up" in capsys.readouterr().out

@@ -1,0 +1,76 @@
+"""The paper's experiments in short closed-loop simulations (a few simulated seconds)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from wbc.scenarios import Push, Scenario, ScenarioError, run_scenario
+from wbc.scenarios.log import read_csv
+
+
+@pytest.fixture(scope="module")
+def pushed(tmp_path_factory):
+    out = tmp_path_factory.mktemp("stand")
+    summary = run_scenario(
+        Scenario("stand", duration=3.0, push=Push(10.0, 0.0, 1.0, 0.1)), out, progress=False
+    )
+    return summary, out
+
+
+def test_stand_survives_a_forward_push_and_the_zmp_returns(pushed):
+    summary, _ = pushed
+    assert not summary["fell"]
+    assert summary["nan_commands"] == 0
+    assert summary["limit_violations"] == 0
+    # the push moves the ZMP well away from the sole centre, then it comes back within 1 s
+    assert summary["zmp_err_peak_after_push_m"] > 0.02
+    assert summary["zmp_recovery_time_s"] is not None
+    assert summary["zmp_recovery_time_s"] < 1.0
+
+
+def test_run_writes_a_loadable_log_summary_and_figures(pushed):
+    summary, out = pushed
+    log = read_csv(out / "log.csv")
+    for column in ("time", "q_l_knee", "qref_l_knee", "com_z", "zmp_left_x", "zmp_right_y",
+                   "w_left", "w_right", "alpha", "feet_pos_err", "com_err"):
+        assert column in log
+    assert np.all(np.diff(log["time"]) > 0)
+    # both feet carry about half of the weight while standing (8.82 kg * 9.81 = 86.5 N)
+    quiet = (log["time"] > 0.3) & (log["time"] < 0.9)
+    total = log["w_left"][quiet] + log["w_right"][quiet]
+    assert np.allclose(total, 86.5, rtol=0.05)
+    assert json.loads((out / "summary.json").read_text())["ticks"] == summary["ticks"]
+    for name in ("zmp.png", "joints.png", "com.png"):
+        assert (out / name).stat().st_size > 10_000
+
+
+def test_short_squat_tracks_the_com_height():
+    summary = run_scenario(
+        Scenario("squat", duration=2.0, amplitude=0.01, frequency=0.5), None, progress=False
+    )
+    assert not summary["fell"]
+    assert summary["com_err_rms_m"] < 0.01
+    assert summary["limit_violations"] == 0
+
+
+def test_a_strong_push_is_reported_as_a_fall():
+    summary = run_scenario(
+        Scenario("stand", duration=3.0, push=Push(80.0, 0.0, 0.5, 0.3)), None, progress=False
+    )
+    assert summary["fell"]
+    assert summary["fall_time_s"] is not None and summary["fall_time_s"] > 0.5
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [("kind", "dance", "unknown scenario"), ("zmp", "pid", "unknown ZMP mode"),
+     ("duration", -1.0, "duration"), ("amplitude", float("nan"), "amplitude")],
+)
+def test_bad_scenarios_are_refused(field, value, message):
+    scenario = Scenario()
+    setattr(scenario, field, value)
+    with pytest.raises(ScenarioError, match=message):
+        scenario.validate()
