@@ -285,8 +285,6 @@ class MujocoRobot:
         limited = m.actuator_ctrllimited[self._act].astype(bool)
         self._ctrl_lo = np.where(limited, lo, -np.inf)
         self._ctrl_hi = np.where(limited, hi, np.inf)
-        # Actuators of joints outside robot.joint_names (locked joints) hold their reset value.
-        self._other_act = np.array([a for a in range(m.nu) if a not in set(self._act)], dtype=int)
 
         self._floor = obj_id(mujoco.mjtObj.mjOBJ_GEOM, _FLOOR, "geom")
         # _pad_slot[geom] = index of the pad in the flat (left sensors, right sensors) vector,
@@ -372,7 +370,10 @@ class MujocoRobot:
         return self._clipped_per_joint.copy()
 
     def read(self) -> RobotState:
-        """Sensor readings after the last step; the same (noise included) until the next step."""
+        """Sensor readings after the last step; the same (noise included) until the next step.
+
+        ``dq`` is the simulated joint velocity (exact; a real driver estimates it).
+        """
         if self._state is None:
             q = self.data.qpos[self._qadr].copy()
             if self._encoder_noise > 0:
@@ -387,8 +388,8 @@ class MujocoRobot:
                 q=q,
                 dq=self.data.qvel[self._vadr].copy(),
                 forces=forces,
-                gyro=sd[self._imu_gyro].copy() if self._imu_gyro else np.zeros(3),
-                accel=sd[self._imu_accel].copy() if self._imu_accel else np.zeros(3),
+                gyro=np.zeros(3) if self._imu_gyro is None else sd[self._imu_gyro].copy(),
+                accel=np.zeros(3) if self._imu_accel is None else sd[self._imu_accel].copy(),
             )
         s = self._state
         return RobotState(
