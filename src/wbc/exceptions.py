@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import difflib
+
 
 class WbcError(Exception):
     """Base of every error raised by wbc."""
@@ -17,9 +19,11 @@ class FrameNotFound(WbcError):
     def __init__(self, name: str, available: list[str]):
         self.name = name
         self.available = list(available)
+        close = difflib.get_close_matches(name, self.available, n=3)
+        hint = f"did you mean {', '.join(close)}? " if close else ""
         shown = ", ".join(self.available[:40])
         more = "" if len(self.available) <= 40 else f", ... ({len(self.available)} in all)"
-        super().__init__(f"unknown frame {name!r}; known frames: {shown}{more}")
+        super().__init__(f"unknown frame {name!r}; {hint}known frames: {shown}{more}")
 
 
 class JointNotFound(WbcError):
