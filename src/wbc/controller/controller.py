@@ -36,7 +36,8 @@ class TickInfo:
     """Diagnostics of the last tick, overwritten in place (copy what you keep).
 
     ``timings_ns``: duration of each stage of ``STAGES`` [ns]; ``saturated``: joints whose
-    command was clamped by a position or speed limit this tick; ``faults``: what went wrong
+    command was clamped by a position limit this tick; ``speed_scale`` (≤ 1): the factor the
+    whole change of command was scaled by to respect the joint speeds; ``faults``: what went wrong
     (encoder NaN, solver failure), empty on a clean tick.
     """
 
@@ -45,6 +46,7 @@ class TickInfo:
     dq: np.ndarray = field(default_factory=lambda: np.zeros(0))
     timings_ns: dict[str, int] = field(default_factory=lambda: dict.fromkeys(STAGES, 0))
     saturated: int = 0
+    speed_scale: float = 1.0
     blending: bool = False
     faults: list[str] = field(default_factory=list)
 
@@ -263,10 +265,17 @@ class WholeBodyController:
         self.info.dq[:] = dq
         q_ref = self.q_ref
         np.add(q, dq, out=q_ref)
-        lo = np.maximum(self.robot.lower, self._q_ref_prev - self._max_step)
-        hi = np.minimum(self.robot.upper, self._q_ref_prev + self._max_step)
-        saturated = (q_ref < lo) | (q_ref > hi)
-        np.clip(q_ref, lo, hi, out=q_ref)
+        # speed limit: scale the whole change of command, so that its direction (and with it
+        # the priority of the higher tasks) is kept; then the position limits, joint by joint
+        q_ref -= self._q_ref_prev
+        ratio = float(np.max(np.abs(q_ref) / self._max_step))
+        self.info.speed_scale = 1.0
+        if ratio > 1.0:
+            q_ref /= ratio
+            self.info.speed_scale = 1.0 / ratio
+        q_ref += self._q_ref_prev
+        saturated = (q_ref < self.robot.lower) | (q_ref > self.robot.upper)
+        np.clip(q_ref, self.robot.lower, self.robot.upper, out=q_ref)
         self.info.saturated = int(np.count_nonzero(saturated))
         self._q_ref_prev[:] = q_ref
 

@@ -1,0 +1,253 @@
+"""Tests of the ZMP regulators (``wbc.controller.zmp_regulation``): the paper's filtered PD and
+the CoM-velocity damping plus clamped leaky integral, fed with measurements built by
+``wbc.sensing.ZmpEstimator`` from chosen sole forces.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from wbc.controller import (
+    REGULATORS,
+    PaperPD,
+    VelocityDampingIntegral,
+    ZmpRegulator,
+    make_regulator,
+)
+from wbc.exceptions import InvalidGain
+from wbc.sensing import HOAP3_SENSOR_XY, ZmpEstimator, ZmpMeasurement, lowpass_alpha
+
+DT = 0.001
+X_SENSOR = 0.0415  # fore-aft sensor offset [m] (docs/conventions.md)
+
+
+@pytest.fixture(scope="module")
+def estimator() -> ZmpEstimator:
+    return ZmpEstimator(HOAP3_SENSOR_XY, HOAP3_SENSOR_XY)
+
+
+def front_heavy(estimator: ZmpEstimator, shift: float, total: float = 40.0) -> ZmpMeasurement:
+    """Both feet loaded with ``total`` N each, the ZMP ``shift`` m forward of the sole centres.
+
+    Sensors: ch0/ch1 at the front (x = +41.5 mm), ch2/ch3 at the back. The front pair gets
+    ``total·(1 + shift/x_s)/2``, so ZMP_x = shift and the error (desired − measured) = −shift.
+    """
+    front = 0.5 * total * (1.0 + shift / X_SENSOR)
+    back = total - front
+    f = np.array([front, front, back, back]) / 2.0
+    return estimator.update(f, f)
+
+
+def unloaded(estimator: ZmpEstimator) -> ZmpMeasurement:
+    """Both feet in the air: no ZMP term (``valid`` False)."""
+    return estimator.update(np.zeros(4), np.zeros(4))
+
+
+def test_measurement_helper_gives_the_chosen_error(estimator):
+    m = front_heavy(estimator, 0.01)
+    assert m.valid and m.status == "ok"
+    np.testing.assert_allclose(m.zmp_left, [0.01, 0.0], atol=1e-15)
+    np.testing.assert_allclose(m.error, [-0.01, 0.0], atol=1e-15)
+    assert not unloaded(estimator).valid
+
+
+# ----- PaperPD ---------------------------------------------------------------------------
+@pytest.mark.parametrize("kp", [-0.3, 0.5])
+def test_paper_pd_low_passes_a_constant_error_to_kp_times_error(estimator, kp):
+    reg = PaperPD(kp=kp, kd=0.0, error_cutoff_hz=1.0, dt=DT)
+    com = np.zeros(3)
+    out0 = reg.update(None, com, DT).copy()  # initialises the low-pass at 0 (no feedback)
+    np.testing.assert_array_equal(out0, 0.0)
+    m = front_heavy(estimator, 0.01)
+    alpha = lowpass_alpha(1.0, DT)
+    outputs = np.array([reg.update(m, com, DT).copy() for _ in range(3000)])
+    k = np.arange(1, 3001)
+    expected_x = kp * m.error[0] * (1.0 - (1.0 - alpha) ** k)
+    # exactly a first-order low-pass of kp·ε (not a jump to kp·ε, not another time constant)
+    np.testing.assert_allclose(outputs[:, 0], expected_x, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(outputs[:, 1], 0.0, atol=1e-15)
+    tau_ticks = round(1.0 / (2 * math.pi * 1.0 * DT))  # 159 ticks for 1 Hz
+    assert outputs[tau_ticks - 1, 0] == pytest.approx(kp * m.error[0] * (1 - math.exp(-1)), rel=5e-3)
+    assert outputs[-1, 0] == pytest.approx(kp * m.error[0], rel=1e-6)
+
+
+@pytest.mark.parametrize("no_feedback", ["none", "unloaded"])
+def test_paper_pd_output_decays_to_zero_without_a_valid_measurement(estimator, no_feedback):
+    reg = PaperPD(kp=-0.3, kd=0.0, dt=DT)
+    com = np.zeros(3)
+    m = front_heavy(estimator, 0.01)
+    for _ in range(5000):
+        out = reg.update(m, com, DT)
+    start = out[0]
+    assert start == pytest.approx(-0.3 * -0.01, rel=1e-6)
+    lost = None if no_feedback == "none" else unloaded(estimator)
+    seq = np.array([reg.update(lost, com, DT)[0] for _ in range(3000)])
+    assert np.all(np.diff(seq) < 0) and np.all(seq > 0)  # monotone decay, no overshoot
+    assert seq[158] == pytest.approx(start * math.exp(-1), rel=5e-3)
+    assert abs(seq[-1]) < 1e-7
+
+
+def test_paper_pd_derivative_term_is_kd_times_error_rate(estimator):
+    """A ZMP error ramping at s m/s gives kd·s once the filters settle (kp = 0)."""
+    kd, slope = 0.05, -0.004
+    reg = PaperPD(kp=0.0, kd=kd, dt=DT)
+    com = np.zeros(3)
+    for k in range(3000):
+        out = reg.update(front_heavy(estimator, -slope * k * DT), com, DT)
+    assert out[0] == pytest.approx(kd * slope, rel=1e-6)
+    assert abs(out[1]) < 1e-12
+
+
+def test_paper_pd_reset_forgets_the_state(estimator):
+    reg = PaperPD(kp=-0.3, dt=DT)
+    m = front_heavy(estimator, 0.01)
+    for _ in range(100):
+        reg.update(m, np.zeros(3), DT)
+    reg.reset()
+    np.testing.assert_array_equal(reg.output, 0.0)
+    # after a reset the first valid sample initialises the low-pass: output kp·ε at once
+    np.testing.assert_allclose(reg.update(m, np.zeros(3), DT), [0.003, 0.0], rtol=1e-12)
+
+
+# ----- VelocityDampingIntegral -----------------------------------------------------------
+@pytest.mark.parametrize("kv", [0.8, 0.3])
+def test_damping_gives_minus_kv_times_com_velocity(kv):
+    reg = VelocityDampingIntegral(kv=kv, ki=5.0, dt=DT)
+    v = np.array([0.05, -0.02, 0.3])  # z is ignored
+    c0 = np.array([0.01, -0.06, 0.30])
+    for k in range(1000):  # 20 Hz filter: settled after ~10 time constants (80 ms)
+        out = reg.update(None, c0 + v * k * DT, DT)
+    np.testing.assert_allclose(out, -kv * v[:2], rtol=1e-9)
+    np.testing.assert_array_equal(reg.integral, 0.0)
+
+
+def test_damping_of_a_still_com_is_zero():
+    reg = VelocityDampingIntegral(dt=DT)
+    for _ in range(10):
+        out = reg.update(None, np.array([0.01, 0.02, 0.3]), DT)
+    np.testing.assert_array_equal(out, 0.0)
+
+
+def test_integral_grows_at_ki_times_error_and_stops_at_ell_max(estimator):
+    ki, tau, ell_max = 5.0, 5.0, 0.01
+    reg = VelocityDampingIntegral(kv=0.0, ki=ki, tau=tau, ell_max=ell_max, dt=DT)
+    m = front_heavy(estimator, 0.01)  # ε = (−0.01, 0): ki·ε·τ = −0.25 m ≫ ell_max
+    com = np.zeros(3)
+    ell = np.array([reg.update(m, com, DT)[0] for _ in range(1000)])
+    k = np.arange(1, 1001)
+    unclamped = ki * m.error[0] * tau * (1.0 - (1.0 - DT / tau) ** k)
+    # rate ki·ε (the leaky-integral recursion exactly) until the clamp, then held at −ell_max
+    np.testing.assert_allclose(ell, np.maximum(unclamped, -ell_max), rtol=1e-9, atol=1e-15)
+    assert (ell[9] - ell[0]) / (9 * DT) == pytest.approx(ki * m.error[0], rel=2e-3)
+    assert ell.min() >= -ell_max
+    assert ell[-1] == -ell_max
+    # reached at t = −τ ln(1 − ell_max/(ki |ε| τ)) = 0.204 s (0.2 s without the leak)
+    t_clamp = -tau * math.log(1.0 - ell_max / (ki * 0.01 * tau))
+    assert np.argmax(ell <= -ell_max) + 1 == pytest.approx(t_clamp / DT, abs=1.5)
+
+
+def test_integral_below_the_clamp_settles_at_ki_eps_tau(estimator):
+    ki, tau = 2.0, 0.2
+    reg = VelocityDampingIntegral(kv=0.0, ki=ki, tau=tau, ell_max=0.01, dt=DT)
+    m = front_heavy(estimator, -0.005)  # ε = +5 mm: ki ε τ = 2 mm < ell_max
+    for _ in range(4000):
+        out = reg.update(m, np.zeros(3), DT)
+    assert out[0] == pytest.approx(ki * 0.005 * tau, rel=1e-6)
+
+
+def test_integral_leaks_with_time_constant_tau(estimator):
+    tau = 0.5
+    reg = VelocityDampingIntegral(kv=0.0, ki=5.0, tau=tau, ell_max=0.01, dt=DT)
+    m = front_heavy(estimator, 0.01)
+    for _ in range(1000):
+        reg.update(m, np.zeros(3), DT)
+    start = reg.integral[0]
+    assert start == -0.01
+    n = int(tau / DT)
+    seq = np.array([reg.update(None, np.zeros(3), DT)[0] for _ in range(3 * n)])
+    np.testing.assert_allclose(seq, start * (1.0 - DT / tau) ** np.arange(1, 3 * n + 1), rtol=1e-9)
+    assert seq[n - 1] == pytest.approx(start * math.exp(-1), rel=2e-3)
+    # an unloaded (invalid) measurement leaks the same way as no measurement
+    reg2 = VelocityDampingIntegral(kv=0.0, ki=5.0, tau=tau, ell_max=0.01, dt=DT)
+    for _ in range(1000):
+        reg2.update(m, np.zeros(3), DT)
+    seq2 = np.array([reg2.update(unloaded(estimator), np.zeros(3), DT)[0] for _ in range(3 * n)])
+    np.testing.assert_allclose(seq2, seq, rtol=1e-12)
+
+
+def test_damping_and_integral_add_up(estimator):
+    reg = VelocityDampingIntegral(kv=0.8, ki=5.0, tau=5.0, ell_max=0.01, dt=DT)
+    v = np.array([0.02, 0.01, 0.0])
+    m = front_heavy(estimator, 0.002)
+    for k in range(2000):
+        out = reg.update(m, v * k * DT, DT)
+    np.testing.assert_allclose(out, -0.8 * v[:2] + reg.integral, rtol=1e-9)
+    assert reg.integral[0] < 0 and reg.integral[1] == 0.0
+
+
+def test_damping_reset_clears_filter_and_integral(estimator):
+    reg = VelocityDampingIntegral(dt=DT)
+    m = front_heavy(estimator, 0.01)
+    for k in range(200):
+        reg.update(m, np.array([0.001 * k, 0.0, 0.3]), DT)
+    assert np.any(reg.integral != 0) and np.any(reg.output != 0)
+    reg.reset()
+    np.testing.assert_array_equal(reg.integral, 0.0)
+    np.testing.assert_array_equal(reg.output, 0.0)
+    np.testing.assert_array_equal(reg.update(None, np.array([5.0, 5.0, 0.3]), DT), 0.0)
+
+
+# ----- bad gains and construction --------------------------------------------------------
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"kv": -0.1},
+        {"kv": float("nan")},
+        {"ki": -1.0},
+        {"ki": float("inf")},
+        {"tau": 0.0},
+        {"tau": -5.0},
+        {"tau": float("nan")},
+        {"ell_max": -0.01},
+        {"kv": "fast"},
+        {"dt": 0.0},
+        {"velocity_cutoff_hz": 0.0},
+    ],
+)
+def test_damping_regulator_bad_gains_raise(kwargs):
+    with pytest.raises(InvalidGain):
+        VelocityDampingIntegral(**kwargs)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"kp": float("nan")}, {"kd": float("inf")}, {"kp": None}, {"dt": -0.001}, {"error_cutoff_hz": -1.0}],
+)
+def test_paper_pd_bad_gains_raise(kwargs):
+    with pytest.raises(InvalidGain):
+        PaperPD(**kwargs)
+
+
+def test_paper_pd_accepts_either_sign():
+    assert PaperPD(kp=0.4, kd=-0.01).kp == 0.4
+    assert PaperPD(kp=-0.4).kp == -0.4
+
+
+def test_make_regulator_by_name():
+    assert REGULATORS == ("off", "paper", "damping")
+    assert make_regulator("off") is None
+    paper = make_regulator("paper", kp=-0.2, kd=0.01)
+    assert isinstance(paper, PaperPD) and (paper.kp, paper.kd) == (-0.2, 0.01)
+    damping = make_regulator("damping", dt=0.002, kv=0.5, tau=3.0)
+    assert isinstance(damping, VelocityDampingIntegral) and isinstance(damping, ZmpRegulator)
+    assert (damping.kv, damping.tau, damping.dt) == (0.5, 3.0, 0.002)
+
+
+def test_make_regulator_unknown_name_lists_the_choices():
+    with pytest.raises(InvalidGain, match="off, paper, damping"):
+        make_regulator("pid")
+    with pytest.raises(TypeError):
+        make_regulator("damping", kp=1.0)  # a PaperPD gain is not a damping gain
