@@ -80,8 +80,15 @@ def front_forces(total: float = 40.0, shift: float = 0.01):
 
 # ----- construction and bad input --------------------------------------------------------
 def test_paper_stack_is_feet_com_joint_limits(robot):
+    # the default stack adds the upper-body posture and the pelvis orientation between the
+    # paper's tasks 2 and 3 (docs/experiments.md: without them the squat drifts); posture=False
+    # is the paper's bare three-task stack
     ctrl = paper_stack(robot)
-    assert [t.name for t in ctrl.tasks] == ["feet", "com", "joint_limits"]
+    assert [t.name for t in ctrl.tasks] == ["feet", "com", "upper_body", "pelvis", "joint_limits"]
+    bare = paper_stack(robot, posture=False)
+    assert [t.name for t in bare.tasks] == ["feet", "com", "joint_limits"]
+    assert "waist_pitch" in ctrl.task("upper_body").joints
+    assert not any("knee" in j for j in ctrl.task("upper_body").joints)
     assert isinstance(ctrl.tasks[0], RelativeFootPoseTask)
     assert isinstance(ctrl.task("com").regulator, VelocityDampingIntegral)
     assert isinstance(paper_stack(robot, zmp="paper").task("com").regulator, PaperPD)
@@ -107,7 +114,7 @@ def test_empty_stack_raises_solver_error(robot):
 def test_joint_limit_task_must_be_last(robot):
     with pytest.raises(TaskDefinitionError, match="last"):
         WholeBodyController(robot, [JointLimitTask(robot), ComTask()])
-    ctrl = paper_stack(robot, zmp="off")
+    ctrl = paper_stack(robot, zmp="off", literal=True)
     with pytest.raises(TaskDefinitionError, match="last"):
         ctrl.move_task("joint_limits", 0)
     with pytest.raises(TaskDefinitionError, match="last"):
@@ -120,7 +127,7 @@ def test_joint_limit_task_must_be_last(robot):
 def test_duplicate_task_names_raise(robot):
     with pytest.raises(TaskDefinitionError, match="unique"):
         WholeBodyController(robot, [ComTask(), ComTask()])
-    ctrl = paper_stack(robot, zmp="off")
+    ctrl = paper_stack(robot, zmp="off", literal=True)
     with pytest.raises(TaskDefinitionError, match="unique"):
         ctrl.add_task(ComTask(name="feet"))
     assert len(ctrl.tasks) == 3
@@ -173,7 +180,7 @@ def test_unknown_frame_raises_at_first_tick_and_at_add_while_running(robot):
     with pytest.raises(FrameNotFound, match="left_hand") as info:
         ctrl.step(0.0, q)
     assert info.value.name == "left_hand" and "l_hand" in info.value.available
-    running = paper_stack(robot, zmp="off")
+    running = paper_stack(robot, zmp="off", literal=True)
     running.step(0.0, q)
     with pytest.raises(FrameNotFound):
         running.add_task(FrameTask("nohand", "position"))
@@ -183,7 +190,7 @@ def test_unknown_frame_raises_at_first_tick_and_at_add_while_running(robot):
 
 
 def test_unknown_task_name_lists_the_stack(robot):
-    ctrl = paper_stack(robot, zmp="off")
+    ctrl = paper_stack(robot, zmp="off", literal=True)
     with pytest.raises(TaskDefinitionError, match="feet, com, joint_limits"):
         ctrl.remove_task("hand")
     with pytest.raises(TaskDefinitionError, match="feet, com, joint_limits"):
@@ -227,7 +234,7 @@ def test_lower_tasks_do_not_disturb_the_feet(robot, seed):
 def test_controller_dq_meets_the_feet_step_exactly(robot, seed):
     q = offset_posture(robot, 200 + seed, spread=0.05)
     R0, p0, c0 = stance_references(robot)
-    ctrl = paper_stack(robot, zmp="off", beta=0.01)
+    ctrl = paper_stack(robot, zmp="off", beta=0.01, literal=True)
     ctrl.task("feet").set_reference(p0, R0)
     ctrl.task("com").set_target(c0)
     ctrl.reset(q)
@@ -300,7 +307,7 @@ def test_conflict_the_higher_hand_task_wins_and_the_com_keeps_a_residual(robot):
 @pytest.mark.parametrize("reference_foot", ["left", "right"])
 def test_converges_from_an_offset_posture(robot, reference_foot):
     R0, p0, c0 = stance_references(robot, reference_foot)
-    ctrl = paper_stack(robot, zmp="off", reference_foot=reference_foot)
+    ctrl = paper_stack(robot, zmp="off", reference_foot=reference_foot, literal=True)
     feet, com = ctrl.task("feet"), ctrl.task("com")
     feet.set_reference(p0, R0)
     com.set_target(c0)
@@ -375,7 +382,7 @@ def test_squat_joint_trajectory_becomes_periodic(robot):
 
 # ----- singularity -----------------------------------------------------------------------
 def test_com_driven_above_its_reach_stays_bounded(robot):
-    ctrl = paper_stack(robot, zmp="off")
+    ctrl = paper_stack(robot, zmp="off", literal=True)
     q = robot.posture()
     ctrl.reset(q)
     com, feet = ctrl.task("com"), ctrl.task("feet")
@@ -401,7 +408,7 @@ def test_com_driven_above_its_reach_stays_bounded(robot):
 
 
 def test_a_large_com_step_does_not_break_the_feet(robot):
-    ctrl = paper_stack(robot, zmp="off")
+    ctrl = paper_stack(robot, zmp="off", literal=True)
     q = robot.posture()
     ctrl.reset(q)
     com = ctrl.task("com")
@@ -445,7 +452,7 @@ def test_commands_respect_joint_range_and_speed(robot, seed, noise):
 
 def test_command_is_built_from_the_measured_posture(robot):
     """q_ref = q_measured + Δq (not the previous q_ref + Δq) on joints no limit clipped."""
-    ctrl = paper_stack(robot, zmp="off")
+    ctrl = paper_stack(robot, zmp="off", literal=True)
     q = robot.posture()
     q_ref = ctrl.step(0.0, q).copy()
     rng = np.random.default_rng(7)
@@ -480,7 +487,7 @@ def test_nan_encoder_holds_the_command_and_reports_a_fault(robot):
 
 
 def test_faulty_force_readings_never_give_nan(robot):
-    ctrl = paper_stack(robot)  # damping regulator
+    ctrl = paper_stack(robot, literal=True)  # damping regulator
     q = robot.posture()
     forces = front_forces()
     forces["left"] = forces["left"].copy()
@@ -505,7 +512,7 @@ def test_zmp_integral_moves_the_com_back_under_a_forward_zmp(robot):
     kv = 0: on a kinematic loop (perfect servos) the CoM velocity damping is unstable, see
     ``test_velocity_damping_needs_a_lagging_plant``.
     """
-    ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": 0.0, "ell_max": 0.01})
+    ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": 0.0, "ell_max": 0.01}, literal=True)
     q = robot.posture()
     ctrl.reset(q)
     com = ctrl.task("com")
@@ -525,7 +532,7 @@ def test_velocity_damping_needs_a_lagging_plant(robot):
     stable; the default kv = 0.8 s (≈ 94) is not: it needs the servo and body lag of a real
     robot or a dynamic simulation."""
     def run(kv):
-        ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": kv})
+        ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": kv}, literal=True)
         q = robot.posture()
         ctrl.reset(q)
         ctrl.task("com").set_target(ctrl.task("com").desired + np.array([0.002, 0.0, 0.0]))
@@ -541,7 +548,7 @@ def test_velocity_damping_needs_a_lagging_plant(robot):
 
 # ----- stack changes while running -------------------------------------------------------
 def _standing_with_change(robot, change, blend, ticks=600, t_change=100):
-    ctrl = paper_stack(robot, zmp="off")
+    ctrl = paper_stack(robot, zmp="off", literal=True)
     q = robot.posture()
     ctrl.reset(q)
     hand = FrameTask(HAND, "position", name="hand")
@@ -625,7 +632,7 @@ def test_remove_task_blends_out_smoothly(robot):
 
 
 def test_stack_change_before_start_needs_no_blend(robot):
-    ctrl = paper_stack(robot, zmp="off")
+    ctrl = paper_stack(robot, zmp="off", literal=True)
     ctrl.add_task(FrameTask(HAND, "position", name="hand"), blend_time=0.2)
     ctrl.step(0.0, robot.posture())
     assert not ctrl.info.blending
@@ -634,7 +641,7 @@ def test_stack_change_before_start_needs_no_blend(robot):
 
 # ----- diagnostics -----------------------------------------------------------------------
 def test_info_and_status(robot):
-    ctrl = paper_stack(robot, zmp="off")
+    ctrl = paper_stack(robot, zmp="off", literal=True)
     ctrl.step(0.25, robot.posture())
     info = ctrl.info
     assert info.t == 0.25 and info.dq.shape == (robot.n,)

@@ -83,7 +83,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     sim.settle(scenario.settle)
     ctrl = paper_stack(robot, zmp=scenario.zmp, dt=sim.dt)
     t0 = sim.time
-    ctrl.reset(sim.read().q)
+    ctrl.reset(sim.read().q, q_command=sim.q_ref)
     if scenario.kind == "squat":
         com = ctrl.task("com")
         com.reference = SquatReference(com.desired, scenario.amplitude, scenario.frequency)

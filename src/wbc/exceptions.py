@@ -20,10 +20,10 @@ class FrameNotFound(WbcError):
         self.name = name
         self.available = list(available)
         close = difflib.get_close_matches(name, self.available, n=3)
-        hint = f"did you mean {', '.join(close)}? " if close else ""
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
         shown = ", ".join(self.available[:40])
         more = "" if len(self.available) <= 40 else f", ... ({len(self.available)} in all)"
-        super().__init__(f"unknown frame {name!r}; {hint}known frames: {shown}{more}")
+        super().__init__(f"unknown frame {name!r}; known frames: {shown}{more}{hint}")
 
 
 class JointNotFound(WbcError):
@@ -57,3 +57,11 @@ class SolverError(WbcError):
 
 class SensorError(WbcError):
     """Sensor data has the wrong shape (faulty values are handled, not raised)."""
+
+
+class FaultSpecError(WbcError):
+    """A fault to inject is named or parametrised wrongly (unknown kind, bad time or option)."""
+
+
+class SafetyConfigError(WbcError):
+    """A safety or plausibility threshold is out of range."""

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from wbc import kernels
 from wbc.controller.sag import SagCompensation
 from wbc.exceptions import InvalidConfiguration, SensorError, SolverError, TaskDefinitionError
 from wbc.model.kinematics import Kinematics
@@ -29,6 +30,7 @@ from wbc.tasks.joint_limits import JointLimitTask
 from wbc.tasks.task import Task, TickContext
 
 STAGES = ("kinematics", "tasks", "solve", "limits")
+_now = time.perf_counter_ns
 
 
 @dataclass
@@ -57,6 +59,9 @@ class WholeBodyController:
     dt [s]: control period. reference_foot: ``"left"`` or ``"right"``. damping/threshold:
     the solver's singularity-robust pseudo-inverse. blend_time [s]: default ramp for stack
     changes. zmp_estimator: defaults to one built from the robot's force-sensor positions.
+    jit: the compiled kernels of ``wbc.kernels`` for the kinematics, the tasks, the solver and
+    the limits (None: when numba is available); False is the plain NumPy path (the reference:
+    both give the same commands to rounding).
     """
 
     def __init__(
@@ -70,16 +75,18 @@ class WholeBodyController:
         blend_time: float = 0.5,
         solver: RecursiveSolver | None = None,
         sag_compensation: SagCompensation | None = None,
+        jit: bool | None = None,
     ):
         if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0):
             raise InvalidConfiguration(f"control period dt must be > 0 [s], got {dt!r}")
         self.robot = robot
         self.dt = float(dt)
-        self.kin = Kinematics(robot, reference_foot)
+        self.jit = kernels.resolve(jit)
+        self.kin = Kinematics(robot, reference_foot, jit=self.jit)
         self.zmp_estimator = zmp_estimator or ZmpEstimator(
             robot.feet["left"].sensor_xy, robot.feet["right"].sensor_xy
         )
-        self.solver = solver or RecursiveSolver(robot.n)
+        self.solver = solver or RecursiveSolver(robot.n, jit=self.jit)
         self.blend_time = float(blend_time)
         self.sag_compensation = sag_compensation
         self._tasks: list[Task] = []
@@ -93,6 +100,7 @@ class WholeBodyController:
         self._max_step = robot.velocity_limit * self.dt
         self._ctx = TickContext(dt=self.dt)
         self._started = False
+        self._start: tuple[float, float, np.ndarray | None] | None = None
         self.t = 0.0
         self.info = TickInfo(dq=np.zeros(robot.n))
 
@@ -159,16 +167,54 @@ class WholeBodyController:
         self._change_stack(new, blend_time)
 
     # ----- the tick --------------------------------------------------------------------
-    def reset(self, q: np.ndarray, t: float = 0.0) -> None:
-        """Start from measured posture ``q``: capture every reference left unset."""
+    def reset(
+        self,
+        q: np.ndarray,
+        t: float = 0.0,
+        q_command: np.ndarray | None = None,
+        start_blend: float = 1.0,
+    ) -> None:
+        """Start from measured posture ``q``: capture every reference left unset.
+
+        ``q_command`` [rad]: the posture the joint servos hold now (a robot that settled under
+        a fixed command sags below it by ``τ/k``). Given, the first ``q_ref`` equals it and the
+        difference between it and the controller's own command fades out over
+        ``start_blend`` [s] (a smoothstep), so the command stays continuous instead of dropping
+        at once to the sagged measured posture. Without it, the first command is built from
+        ``q`` as every other.
+        """
         self.kin.update(q)
-        self.q_ref[:] = self.kin.q
-        self._q_ref_prev[:] = self.kin.q
+        if q_command is None:
+            held = self.kin.q
+            self._start = None
+        else:
+            held = self.robot.check_q(q_command, "q_command")
+            if not (isinstance(start_blend, (int, float)) and np.isfinite(start_blend)
+                    and start_blend >= 0):
+                raise InvalidConfiguration(f"start_blend must be >= 0 [s], got {start_blend!r}")
+            self._start = (float(t), float(start_blend), None)
+        self.q_ref[:] = held
+        self._q_ref_prev[:] = held
         self.t = float(t)
         for task in self._tasks:
             task.reset(self.kin)
+        if self.sag_compensation is not None:
+            self.sag_compensation.reset()
         self._old_tasks = None
         self._started = True
+
+    def _start_fade(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """``dq`` plus the fading offset from the command held at ``reset(q_command=...)``."""
+        t0, duration, offset = self._start
+        if offset is None:  # first tick: the offset that makes q + dq the held command
+            offset = self._q_ref_prev - (q + dq)
+            self._start = (t0, duration, offset)
+        s = 1.0 if duration <= 0 else (t - t0) / duration
+        if s >= 1.0:
+            self._start = None
+            return dq
+        w = 1.0 if s <= 0 else 1.0 - s * s * (3.0 - 2.0 * s)
+        return dq + w * offset
 
     def step(
         self,
@@ -190,25 +236,30 @@ class WholeBodyController:
             raise InvalidConfiguration(
                 f"measured q must have shape ({self.robot.n},), got {arr.shape}"
             )
+        jit = self.jit
+        finite = kernels.all_finite(arr) if jit else bool(np.all(np.isfinite(arr)))
         if not self._started:
-            if not np.all(np.isfinite(arr)):
+            if not finite:
                 raise InvalidConfiguration("the first measured q holds NaN or inf")
             self.reset(arr, t)
-        if not np.all(np.isfinite(arr)):
+        if not finite:
             info.faults.append("encoder_nonfinite")
             self.t = t
             return self.q_ref
+        elapsed = t - self.t
         self.t = t
-        t0 = time.perf_counter_ns()
-        self.kin.update(arr)
-        t1 = time.perf_counter_ns()
+        t0 = _now()
+        self.kin._update(arr)
+        t1 = _now()
 
-        self._ctx.t = t
-        self._ctx.zmp = self._measure_zmp(forces)
-        info.zmp = self._ctx.zmp
+        ctx = self._ctx
+        ctx.t = t
+        # a late or missed tick: integrate over the real elapsed time (the period otherwise)
+        ctx.dt = elapsed if 0.0 < elapsed <= 0.1 else self.dt
+        ctx.zmp = info.zmp = self._measure_zmp(forces)
         computed: dict[int, StackLevel] = {}
         levels = self._levels(self._tasks, computed)
-        t2 = time.perf_counter_ns()
+        t2 = _now()
 
         dq = self.solver.solve(levels)
         info.blending = False
@@ -222,15 +273,21 @@ class WholeBodyController:
                 dq_old = self.solver.solve(self._levels(self._old_tasks, computed))
                 dq = ramp * dq_new + (1.0 - ramp) * dq_old
                 info.blending = True
-        t3 = time.perf_counter_ns()
+        t3 = _now()
 
-        if not np.all(np.isfinite(dq)):
-            info.faults.append("solver_nonfinite")
-            dq = np.zeros(self.robot.n)
-        if self.sag_compensation is not None:
-            dq = dq + self.sag_compensation.update(self.kin, forces)
-        self._apply_limits(arr, dq)
-        t4 = time.perf_counter_ns()
+        if not (
+            jit and self.sag_compensation is None and self._start is None
+            and self._apply_limits_jit(arr, dq)
+        ):
+            if not np.all(np.isfinite(dq)):
+                info.faults.append("solver_nonfinite")
+                dq = np.zeros(self.robot.n)
+            if self.sag_compensation is not None:
+                dq = dq + self.sag_compensation.update(self.kin, forces)
+            if self._start is not None:
+                dq = self._start_fade(t, arr, dq)
+            self._apply_limits(arr, dq)
+        t4 = _now()
         timings = info.timings_ns
         timings["kinematics"] = t1 - t0
         timings["tasks"] = t2 - t1
@@ -240,10 +297,11 @@ class WholeBodyController:
 
     def _levels(self, tasks: list[Task], computed: dict[int, StackLevel]) -> list[StackLevel]:
         levels = []
+        kin, ctx = self.kin, self._ctx
         for task in tasks:
             level = computed.get(id(task))
             if level is None:
-                level = StackLevel(*task.compute(self.kin, self._ctx))
+                level = task.compute(kin, ctx)  # a (J, e) pair: what the solver takes
                 computed[id(task)] = level
             levels.append(level)
         return levels
@@ -260,6 +318,19 @@ class WholeBodyController:
             self.kin.sole_pose("left")[0],
             self.kin.sole_pose("right")[0],
         )
+
+    def _apply_limits_jit(self, q: np.ndarray, dq: np.ndarray) -> bool:
+        """``_apply_limits`` in one compiled call; False (nothing done) if Δq is not finite."""
+        robot = self.robot
+        saturated, scale = kernels.apply_limits(
+            q, dq, robot.lower, robot.upper, self._q_ref_prev, self._max_step, self.q_ref,
+            self.info.dq,
+        )
+        if saturated < 0:
+            return False
+        self.info.saturated = saturated
+        self.info.speed_scale = scale
+        return True
 
     def _apply_limits(self, q: np.ndarray, dq: np.ndarray) -> None:
         self.info.dq[:] = dq

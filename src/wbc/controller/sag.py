@@ -2,14 +2,35 @@
 
 A position servo of stiffness ``k`` holds its joint ``τ/k`` short of the reference under a
 load torque ``τ``. The controller's ``q_ref = q + Δq`` acts on the measured ``q``, so that sag
-would stay as a steady error of every task. Statically the joint torques are those of gravity
-minus those of the measured contact forces,
+would stay as a steady error of every task (a few mm of CoM and, through the closed chain of
+the feet, a relative-foot error that the floor's compliance lets grow). Statically the joint
+torques are those of gravity minus those of the contact forces,
 
-    τ = g(q) − Σ_i J_iᵀ (f_i n)
+    τ = g(q) − Σ_feet J_footᵀ w_foot
 
-with ``f_i`` the force-sensor readings (normal to the soles, ``n`` the sole normal) and
-``J_i`` the linear Jacobians of the sensor points; gravity points along −z of the reference
-sole (the reference foot is flat on the floor). Adding ``τ/k`` to ``q_ref`` cancels the sag.
+with gravity along −z of the reference sole (the reference foot is flat on the floor). Adding
+``τ/k`` to ``q_ref`` cancels the sag. Two sources of contact wrenches ``w_foot``:
+
+- ``forces="model"`` (default): a statically consistent distribution computed from the
+  kinematics alone. The weight ``m g`` is shared between the feet and placed so that the
+  centre of pressure is under the CoM: the CoM's ground projection ``c`` is split along the
+  segment between the sole centres (``α`` on the left, ``1 − α`` on the right, the closest
+  point of the segment), and the remainder ``δ = c − (α p_L + (1 − α) p_R)`` shifts both
+  feet's centres of pressure equally. No tangential force, no yaw moment: the distribution
+  with no internal force. Because the servo then delivers exactly these torques, the robot
+  settles at the commanded posture *with* these contact forces, whatever the tangential
+  forces were before (statically the internal forces of a closed chain are set by how the
+  command pre-stresses it). The measured forces are not used, so this adds no force
+  feedback loop.
+- ``forces="measured"``: the sole sensors' normal forces at their points. The sensors measure
+  no tangential force, which the splayed stance carries (≈ 2 N per foot sideways in the
+  HOAP-3 stance), and feeding measured forces into the command is a positive force feedback
+  (more load on the toes → more ankle torque → more load on the toes): in simulation it made
+  things worse (docs/experiments.md).
+
+A joint held by its mechanical stop (HOAP-3's waist rests on its lower stop at 0 in the
+stance) gets a compensation that lifts it off the stop to the commanded angle: the joint is
+then servo-held again.
 """
 
 from __future__ import annotations
@@ -24,48 +45,115 @@ from wbc.model.kinematics import Kinematics
 from wbc.model.robot import SIDES, RobotModel
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+FORCE_SOURCES = ("model", "measured")
 
 
 class SagCompensation:
-    """``offset(kin, forces)``: the joint offsets ``τ/k`` [rad] that cancel the servo sag.
+    """``update(kin, forces)``: the joint offsets ``τ/k`` [rad] that cancel the servo sag.
 
     ``stiffness`` (n,) [N m/rad] > 0: the joint servos' proportional gains (the robot
-    config's ``servo_stiffness``); ``max_offset`` [rad] bounds each offset.
+    config's ``servo_stiffness``); ``max_offset`` [rad] bounds each offset; ``forces``:
+    ``"model"`` (weight distributed from the kinematics, the default) or ``"measured"`` (the
+    sole sensors' normal forces), see the module docstring. ``joints``: the joints that get
+    an offset (default all; e.g. only the legs).
     """
 
-    def __init__(self, robot: RobotModel, stiffness: np.ndarray, max_offset: float = 0.1):
+    def __init__(
+        self,
+        robot: RobotModel,
+        stiffness: np.ndarray,
+        max_offset: float = 0.1,
+        forces: str = "model",
+        joints: tuple[str, ...] | None = None,
+    ):
         k = np.asarray(stiffness, dtype=float)
         if k.shape != (robot.n,) or not np.all(np.isfinite(k)) or np.any(k <= 0):
             raise InvalidGain(f"servo stiffness must be {robot.n} values > 0 [N m/rad], got {k}")
+        if forces not in FORCE_SOURCES:
+            raise InvalidGain(
+                f"sag compensation forces must be one of {', '.join(FORCE_SOURCES)}, got {forces!r}"
+            )
+        max_offset = float(max_offset)
+        if not np.isfinite(max_offset) or max_offset < 0:
+            raise InvalidGain(f"sag compensation max_offset must be >= 0 [rad], got {max_offset}")
         self.robot = robot
+        self.forces = forces
         self.inv_stiffness = 1.0 / k
-        self.max_offset = float(max_offset)
+        if joints is not None:
+            mask = np.zeros(robot.n)
+            mask[[robot.joint_index(j) for j in joints]] = 1.0
+            self.inv_stiffness = self.inv_stiffness * mask
+        self.max_offset = max_offset
         self.model = robot.model.copy()
         self.data = self.model.createData()
+        self.weight = float(pin.computeTotalMass(self.model)) * 9.81
         self._sensor_ids = {
             side: [robot.frame_id(f) for f in robot.feet[side].sensor_frames] for side in SIDES
         }
         self._sole_ids = {side: robot.frame_id(robot.feet[side].sole_frame) for side in SIDES}
         self.torque = np.zeros(robot.n)
         self.offset = np.zeros(robot.n)
+        #: the model distribution of the last update: left share α and CoP shift δ (world, m)
+        self.alpha = 0.5
+        self.cop_shift = np.zeros(3)
+        self._wrench = np.zeros(6)
+
+    def reset(self) -> None:
+        """Forget the last offset (the compensation has no other state)."""
+        self.offset[:] = 0.0
+        self.torque[:] = 0.0
+
+    def gravity_torque(self, kin: Kinematics) -> np.ndarray:
+        """``g(q)`` (n,) [N m] for the posture of ``kin``, gravity along −z of the reference sole."""
+        R_ref = kin.data.oMf[self._sole_ids[kin.reference_foot]].rotation
+        self.model.gravity.linear = -9.81 * R_ref[:, 2]
+        return pin.computeGeneralizedGravity(self.model, self.data, kin.q_full)[6:]
 
     def update(self, kin: Kinematics, forces: Mapping[str, np.ndarray] | None) -> np.ndarray:
         """Offsets (n,) [rad] for the posture of ``kin`` (already updated) and the forces."""
-        data = kin.data
-        R_ref = data.oMf[self._sole_ids[kin.reference_foot]].rotation
-        self.model.gravity.linear = -9.81 * R_ref[:, 2]
-        tau = pin.computeGeneralizedGravity(self.model, self.data, kin.q_full)[6:].copy()
-        if forces is not None:
-            for side in SIDES:
-                f = np.asarray(forces[side], dtype=float)
-                if f.shape != (len(self._sensor_ids[side]),) or not np.all(np.isfinite(f)):
-                    continue
-                normal = data.oMf[self._sole_ids[side]].rotation[:, 2]
-                for fid, fi in zip(self._sensor_ids[side], f, strict=True):
-                    if fi > 0:
-                        J = pin.getFrameJacobian(kin.model, data, fid, _LWA)
-                        tau -= fi * (normal @ J[:3, 6:])
+        tau = self.gravity_torque(kin).copy()
+        if self.forces == "model":
+            self._subtract_model_contacts(kin, tau)
+        elif forces is not None:
+            self._subtract_measured_contacts(kin, forces, tau)
         self.torque[:] = tau
         np.multiply(tau, self.inv_stiffness, out=self.offset)
         np.clip(self.offset, -self.max_offset, self.max_offset, out=self.offset)
         return self.offset
+
+    def _subtract_model_contacts(self, kin: Kinematics, tau: np.ndarray) -> None:
+        data = kin.data
+        up = data.oMf[self._sole_ids[kin.reference_foot]].rotation[:, 2]
+        p_l = data.oMf[self._sole_ids["left"]].translation
+        p_r = data.oMf[self._sole_ids["right"]].translation
+        c = data.com[0]
+        d = p_l - p_r
+        d -= (d @ up) * up
+        dd = float(d @ d)
+        alpha = 0.5 if dd < 1e-12 else float(np.clip(((c - p_r) @ d) / dd, 0.0, 1.0))
+        shift = c - (alpha * p_l + (1.0 - alpha) * p_r)
+        shift -= (shift @ up) * up
+        self.alpha = alpha
+        self.cop_shift[:] = shift
+        w = self._wrench
+        for side, share in (("left", alpha), ("right", 1.0 - alpha)):
+            if share <= 0.0:
+                continue
+            w[:3] = (share * self.weight) * up
+            w[3:] = np.cross(shift, w[:3])
+            J = pin.getFrameJacobian(kin.model, data, self._sole_ids[side], _LWA)
+            tau -= J[:, 6:].T @ w
+
+    def _subtract_measured_contacts(
+        self, kin: Kinematics, forces: Mapping[str, np.ndarray], tau: np.ndarray
+    ) -> None:
+        data = kin.data
+        for side in SIDES:
+            f = np.asarray(forces[side], dtype=float)
+            if f.shape != (len(self._sensor_ids[side]),) or not np.all(np.isfinite(f)):
+                continue
+            normal = data.oMf[self._sole_ids[side]].rotation[:, 2]
+            for fid, fi in zip(self._sensor_ids[side], f, strict=True):
+                if fi > 0:
+                    J = pin.getFrameJacobian(kin.model, data, fid, _LWA)
+                    tau -= fi * (normal @ J[:3, 6:])

@@ -21,11 +21,14 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from wbc import kernels
 from wbc.exceptions import InvalidGain
 from wbc.sensing.filters import FilteredDerivative, LowPass
 from wbc.sensing.zmp import ZmpMeasurement
 
 REGULATORS = ("off", "paper", "damping")
+_ZERO2 = np.zeros(2)
+_ZERO2.flags.writeable = False  # read-only, like ZmpMeasurement.error
 
 
 def _finite(value: float, what: str, minimum: float | None = None, strict: bool = False) -> float:
@@ -124,6 +127,12 @@ class VelocityDampingIntegral(ZmpRegulator):
 
     def update(self, zmp: ZmpMeasurement | None, com: np.ndarray, dt: float) -> np.ndarray:
         velocity = self._velocity.update(com[:2])
+        if kernels.ENABLED:  # the same arithmetic in one compiled call (performance only)
+            valid = zmp is not None and zmp.valid
+            kernels.damping_integral(velocity, self.integral, zmp.error if valid else _ZERO2,
+                                     valid, dt, self.tau, self.ki, self.kv, self.ell_max,
+                                     self.output)
+            return self.output
         decay = self.integral * (dt / self.tau)
         self.integral -= decay
         if zmp is not None and zmp.valid:

@@ -10,7 +10,11 @@ velocity, both in world axes), a point ``x`` and a frame ``F`` in the reference 
 
 so the floating base drops out and only the joint columns are kept. One ``update(q)`` runs
 Pinocchio's kinematics once (joint placements, joint Jacobians, CoM and its Jacobian); every
-query after it is a few small products, cached until the next update.
+query after it is a few small products, cached until the next update. The compiled path
+(``wbc.kernels``) computes the same from Pinocchio's joint Jacobians ``data.J`` (world frame)
+directly: per joint column, ``J_F,L = R_Lᵀ (m_F − m_L) [v + ω × p_F; ω]`` with ``m_F``, ``m_L``
+1 where the joint moves the frame, the reference sole (the columns both chains share cancel,
+the base drops out), and ``J_com,L = R_Lᵀ (J_com − m_L (v + ω × c))``.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from wbc import kernels
 from wbc.exceptions import WbcError
 from wbc.model.robot import SIDES, RobotModel
 from wbc.model.so3 import skew
@@ -26,19 +31,56 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 class Kinematics:
-    """Per-tick kinematic quantities of a robot, expressed in the reference sole frame."""
+    """Per-tick kinematic quantities of a robot, expressed in the reference sole frame.
 
-    def __init__(self, robot: RobotModel, reference_foot: str = "left"):
+    ``jit``: compute the reference-frame quantities with the compiled kernels of
+    ``wbc.kernels`` (one call per update for the CoM and both soles, one per other queried
+    frame, straight from Pinocchio's joint Jacobians); False is the plain NumPy path, None the
+    default (compiled when numba is available). Both agree to rounding. The arrays the queries
+    return are only valid until the next ``update`` (the compiled path overwrites them in
+    place): copy what you keep.
+    """
+
+    def __init__(self, robot: RobotModel, reference_foot: str = "left", *, jit: bool | None = None):
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
+        self.jit = kernels.resolve(jit)
         self._q_full = pin.neutral(robot.model)
         self.q = np.zeros(robot.n)
         self._sole_id = {side: robot.frame_id(robot.feet[side].sole_frame) for side in SIDES}
         self._jacobians: dict[int, np.ndarray] = {}
         self._poses: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._fids: dict[str, int] = {}
+        # Views into Pinocchio's data (stable: Data never reallocates) and per-frame support
+        # masks, for the compiled path.
+        data = self.data
+        self._J_world = data.J
+        self._Jcom_world = data.Jcom
+        self._com_world = data.com[0]
+        self._frame_views: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        if self.jit:
+            self._init_jit_buffers()
         self._updated = False
         self.set_reference_foot(reference_foot)
+
+    def _init_jit_buffers(self) -> None:
+        """The compiled path's output buffer and its views: CoM, J_com, then per sole R, p, J."""
+        n = self.robot.n
+        self._buf = np.empty(3 + 3 * n + 2 * (12 + 6 * n))
+        self._buf_com = self._buf[0:3]
+        self._buf_Jcom = self._buf[3 : 3 + 3 * n].reshape(3, n)
+        self._sole_out: list[tuple[int, tuple[np.ndarray, np.ndarray], np.ndarray]] = []
+        o = 3 + 3 * n
+        for side in SIDES:
+            R = self._buf[o : o + 9].reshape(3, 3)
+            p = self._buf[o + 9 : o + 12]
+            J = self._buf[o + 12 : o + 12 + 6 * n].reshape(6, n)
+            self._sole_out.append((self._sole_id[side], (R, p), J))
+            o += 12 + 6 * n
+        (R_l, p_l, m_l), (R_r, p_r, m_r) = (self._views(self._sole_id[s]) for s in SIDES)
+        self._sole_views = (R_l, p_l, R_r, p_r)
+        self._masks = np.stack([m_l, m_r])
 
     @property
     def reference_foot(self) -> str:
@@ -61,15 +103,48 @@ class Kinematics:
             raise WbcError(f"reference foot must be 'left' or 'right', got {side!r}")
         self._ref = side
         self._ref_id = self._sole_id[side]
+        self._ref_index = SIDES.index(side)
+        self._ref_views = self._views(self._ref_id)
         self._jacobians.clear()
         self._poses.clear()
         if self._updated:
             self._cache_reference()
 
+    def _fid(self, name: str) -> int:
+        fid = self._fids.get(name) if type(name) is str else None
+        if fid is None:
+            fid = self.robot.frame_id(name)
+            self._fids[name] = fid
+        return fid
+
+    def _views(self, fid: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(R, p) views of the frame's world placement in ``data.oMf`` and its support mask
+        (n,): 1 for the joint columns that move the frame."""
+        views = self._frame_views.get(fid)
+        if views is None:
+            model = self.model
+            mask = np.zeros(self.robot.n)
+            for jid in model.supports[model.frames[fid].parentJoint]:
+                joint = model.joints[jid]
+                for v in range(joint.idx_v, joint.idx_v + joint.nv):
+                    if v >= 6:
+                        mask[v - 6] = 1.0
+            oMf = self.data.oMf[fid]
+            views = (oMf.rotation, oMf.translation, mask)
+            self._frame_views[fid] = views
+        return views
+
     def update(self, q: np.ndarray) -> None:
         """Run the kinematics for joint vector ``q`` [rad], shape (n,)."""
-        self.q[:] = self.robot.check_q(q)
-        self._q_full[7:] = self.q
+        self._update(self.robot.check_q(q))
+
+    def _update(self, q: np.ndarray) -> None:
+        """``update`` for a ``q`` already checked: float array (n,), finite."""
+        if self.jit:
+            kernels.copy_q(q, self.q, self._q_full)
+        else:
+            self.q[:] = q
+            self._q_full[7:] = q
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, self._q_full)
         pin.updateFramePlacements(model, data)
@@ -80,6 +155,19 @@ class Kinematics:
         self._cache_reference()
 
     def _cache_reference(self) -> None:
+        if self.jit:
+            R_l, p_l, R_r, p_r = self._sole_views
+            kernels.reference_update(
+                self._J_world, self._Jcom_world, self._com_world, R_l, p_l, R_r, p_r,
+                self._masks, self._ref_index, self._buf,
+            )
+            self._com = self._buf_com
+            self._Jcom = self._buf_Jcom
+            poses, jacobians = self._poses, self._jacobians
+            for fid, pose, J in self._sole_out:
+                poses[fid] = pose
+                jacobians[fid] = J
+            return
         oMref = self.data.oMf[self._ref_id]
         self._R_ref = oMref.rotation.copy()
         self._p_ref = oMref.translation.copy()
@@ -96,12 +184,24 @@ class Kinematics:
         if not self._updated:
             raise WbcError("Kinematics.update(q) must be called before querying kinematics")
 
+    def _frame_jit(self, fid: int) -> None:
+        """Pose and Jacobian of a frame, both at once (compiled path), into the caches."""
+        R_f, p_f, mask_f = self._views(fid)
+        R_ref, p_ref, mask_ref = self._ref_views
+        R, p, J = np.empty((3, 3)), np.empty(3), np.empty((6, self.robot.n))
+        kernels.reference_frame(self._J_world, mask_f, mask_ref, R_f, p_f, R_ref, p_ref, R, p, J)
+        self._poses[fid] = (R, p)
+        self._jacobians[fid] = J
+
     def frame_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """Pose of a named frame in the reference sole frame: ``(R (3, 3), p (3,) [m])``."""
         self._check_updated()
-        fid = self.robot.frame_id(name)
+        fid = self._fid(name)
         pose = self._poses.get(fid)
         if pose is None:
+            if self.jit:
+                self._frame_jit(fid)
+                return self._poses[fid]
             oMf = self.data.oMf[fid]
             pose = (self._Rt_ref @ oMf.rotation, self._Rt_ref @ (oMf.translation - self._p_ref))
             self._poses[fid] = pose
@@ -113,9 +213,12 @@ class Kinematics:
         Rows 0-2: velocity of the frame origin [m/rad]; rows 3-5: angular velocity [1].
         """
         self._check_updated()
-        fid = self.robot.frame_id(name)
+        fid = self._fid(name)
         J = self._jacobians.get(fid)
         if J is None:
+            if self.jit:
+                self._frame_jit(fid)
+                return self._jacobians[fid]
             Jw = pin.getFrameJacobian(self.model, self.data, fid, _LWA)
             p = self.data.oMf[fid].translation
             J = np.empty((6, self.robot.n))

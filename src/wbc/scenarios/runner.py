@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from wbc.controller import SquatReference, paper_stack
+from wbc.controller.safety import SafetySupervisor
 from wbc.model import load_robot
 from wbc.scenarios.log import RunLog
 from wbc.scenarios.progress import Progress
@@ -29,6 +30,8 @@ def _columns(joints: tuple[str, ...]) -> list[str]:
     cols += ["zmp_left_x", "zmp_left_y", "zmp_right_x", "zmp_right_y"]
     cols += ["w_left", "w_right", "alpha", "zmp_err_x", "zmp_err_y", "zmp_valid"]
     cols += ["push_x", "push_y", "torso_height", "torso_tilt", "tick_us", "saturated"]
+    cols += ["tick_dt_ms", "w_left_raw", "w_right_raw", "left_dropped", "right_dropped",
+             "zmp_gate", "faults_active", "imu_tilt", "com_outside", "safe_state", "overrun"]
     return cols
 
 
@@ -38,11 +41,21 @@ def run_scenario(
     *,
     progress: bool = True,
     video: Path | None = None,
+    checks: bool = True,
+    figures: bool = True,
+    series: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Simulate ``scenario``; write ``log.csv``, ``summary.json`` and figures to ``out``.
 
-    Returns the summary (see README, "Experiments", for the meaning of each field).
+    The controller runs inside a `SafetySupervisor` (input plausibility, fall detection and
+    safe state, watchdog); ``checks=False`` turns its plausibility checks off (the raw readings
+    go to the controller). ``scenario.faults`` are injected by a `FaultyRobot` around the
+    simulation. Returns the summary (see README, "Experiments", for the meaning of each field;
+    ``faults`` lists what the controller detected, ``injected_faults`` what was injected).
+    ``series``: a dict filled with the per-tick arrays (``time``, ``tick_us``, ``zmp_err``) and
+    the `RunLog` (``log``), for longer analyses (the soak test).
     """
+    from wbc.sim.faults import FaultyRobot
     from wbc.sim.mujoco_backend import MujocoRobot, VideoRecorder
 
     scenario.validate()
@@ -56,16 +69,22 @@ def run_scenario(
     sim.reset()
     sim.settle(scenario.settle)
     dt = sim.dt
-    ctrl = paper_stack(robot, zmp=scenario.zmp, dt=dt, zmp_gains=scenario.zmp_gains or None)
-    state = sim.read()
+    ctrl = paper_stack(robot, zmp=scenario.zmp, dt=dt, zmp_gains=scenario.zmp_gains or None,
+                       **scenario.controller)
+    bot = FaultyRobot(sim, scenario.faults, seed=scenario.seed + 1) if scenario.faults else sim
+    supervisor = SafetySupervisor(ctrl, checks=checks)
+    state = bot.read()
     t_start = sim.time
-    ctrl.reset(state.q, t=0.0)
+    supervisor.reset(state, t=0.0, q_command=sim.q_ref)
     com_task = ctrl.task("com")
     feet_task = ctrl.task("feet")
     if scenario.kind == "squat":
         com_task.reference = SquatReference(
             com_task.desired, scenario.amplitude, scenario.frequency, t0=0.0
         )
+    if scenario.weight_shift:
+        com_task.reference = _WeightShift(com_task.reference, com_task.desired, ctrl.kin,
+                                          scenario.weight_shift, scenario.weight_shift_at)
     push = scenario.push
     if push.force > 0:
         sim.push(push.vector(), start=t_start + push.at, duration=push.duration)
@@ -77,7 +96,9 @@ def run_scenario(
     n = robot.n
     lower, upper = robot.lower, robot.upper
     max_step = robot.velocity_limit * dt
+    times = np.zeros(ticks)
     tick_us = np.zeros(ticks)
+    ctrl_us = np.zeros(ticks)
     zmp_err = np.zeros(ticks)
     com_err = np.zeros(ticks)
     feet_pos = np.zeros(ticks)
@@ -85,17 +106,26 @@ def run_scenario(
     nan_commands = 0
     limit_violations = 0
     fall_time: float | None = None
-    q_prev = state.q.copy()
+    safe_until: float | None = None
+    q_prev = sim.q_ref  # the command the servos held while settling (a copy)
     bar = Progress(ticks, f"{scenario.kind}", enabled=progress, dt=dt)
     recorder = VideoRecorder(sim, video) if video is not None else None
+    forces_check = supervisor.forces
+    fall = supervisor.fall
+    gate = supervisor.gate
     wall0 = time.perf_counter()
     k = 0
-    for k in range(ticks):
+    done = 0
+    while k < ticks:
         t = sim.time - t_start
-        state = sim.read()
+        if t > scenario.duration - 0.5 * dt:
+            break
+        state = bot.read()
         c0 = time.perf_counter_ns()
-        q_ref = ctrl.step(t, state.q, state.forces)
+        q_ref = supervisor.step(state, t, sim.q_ref if checks else None)
         tick_us[k] = (time.perf_counter_ns() - c0) * 1e-3
+        ctrl_us[k] = supervisor.last_controller_s * 1e6
+        times[k] = t
         if not np.all(np.isfinite(q_ref)):
             nan_commands += 1
         if np.any(q_ref < lower - 1e-12) or np.any(q_ref > upper + 1e-12) or np.any(
@@ -103,8 +133,8 @@ def run_scenario(
         ):
             limit_violations += 1
         q_prev[:] = q_ref
-        sim.command(q_ref)
-        sim.step()
+        bot.command(q_ref)
+        bot.step()
         if recorder is not None:
             recorder.capture()
         zmp = ctrl.info.zmp
@@ -141,23 +171,99 @@ def run_scenario(
             row[ix["torso_tilt"]] = sim.torso_tilt()
             row[ix["tick_us"]] = tick_us[k]
             row[ix["saturated"]] = ctrl.info.saturated
-        bar.update(k + 1)
+            row[ix["tick_dt_ms"]] = 1000.0 * supervisor.elapsed
+            row[ix["w_left_raw"]] = _load(state.forces.get("left"))
+            row[ix["w_right_raw"]] = _load(state.forces.get("right"))
+            row[ix["left_dropped"]] = float(forces_check.dropped["left"])
+            row[ix["right_dropped"]] = float(forces_check.dropped["right"])
+            row[ix["zmp_gate"]] = gate.scale if gate is not None else np.nan
+            row[ix["faults_active"]] = len(supervisor.faults.active)
+            row[ix["imu_tilt"]] = fall.tilt
+            row[ix["com_outside"]] = fall.com_outside
+            row[ix["safe_state"]] = float(supervisor.in_safe_state)
+            row[ix["overrun"]] = float(supervisor.last_tick_s > supervisor.watchdog.budget)
+        k += 1
+        done = k
+        bar.update(min(round((t + dt) / dt), ticks))
         if sim.fell():
             fall_time = t
             break
+        if supervisor.in_safe_state:
+            # keep simulating a while to show what the safe state does, then stop
+            safe_until = t + SAFE_STATE_WATCH if safe_until is None else safe_until
+            if t >= safe_until:
+                break
     bar.close()
     wall = time.perf_counter() - wall0
     if recorder is not None:
         recorder.close()
-    done = k + 1
     summary = _summary(
-        scenario, done, dt, wall, tick_us[:done], zmp_err[:done], com_err[:done],
+        scenario, done, dt, wall, times[:done], tick_us[:done], zmp_err[:done], com_err[:done],
         feet_pos[:done], feet_ori[:done], nan_commands, limit_violations, fall_time,
         sim.clipped_commands, log,
     )
+    summary.update(_safety_summary(supervisor, bot, ctrl_us[:done], tick_us[:done]))
+    if series is not None:
+        series.update(log=log, time=times[:done], tick_us=tick_us[:done], zmp_err=zmp_err[:done])
     if out is not None:
-        write_outputs(out, log, summary)
+        write_outputs(out, log, summary, figures=figures)
     return summary
+
+
+class _WeightShift:
+    """A CoM reference moved by ``shift`` [m] along the right-to-left sole line, in 1 s from
+    ``at`` [s] (smoothstep), on top of ``base`` (another reference, or the fixed ``desired``)."""
+
+    def __init__(self, base: Any, desired: np.ndarray, kin: Any, shift: float, at: float):
+        self.base = base
+        self.desired = np.array(desired, dtype=float)
+        d = kin.sole_pose("left")[1] - kin.sole_pose("right")[1]
+        d[2] = 0.0
+        self.direction = d / np.linalg.norm(d)
+        self.shift = float(shift)
+        self.at = float(at)
+        self._pos = np.zeros(3)
+        self._vel = np.zeros(3)
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        if self.base is not None:
+            pos, vel = self.base(t)
+        else:
+            pos, vel = self.desired, np.zeros(3)
+        s = min(max(t - self.at, 0.0), 1.0)
+        w, dw = s * s * (3.0 - 2.0 * s), (6.0 * s * (1.0 - s) if 0.0 < t - self.at < 1.0 else 0.0)
+        np.add(pos, (self.shift * w) * self.direction, out=self._pos)
+        np.add(vel, (self.shift * dw) * self.direction, out=self._vel)
+        return self._pos, self._vel
+
+
+#: after the supervisor enters its safe state, the run goes on this long [s] and stops
+SAFE_STATE_WATCH = 1.0
+
+
+def _load(f: Any) -> float:
+    if f is None:
+        return float("nan")
+    return float(np.sum(np.clip(f, 0.0, None)))
+
+
+def _safety_summary(
+    supervisor: SafetySupervisor, bot: Any, ctrl_us: np.ndarray, tick_us: np.ndarray
+) -> dict[str, Any]:
+    sup = supervisor.summary()
+    overhead = tick_us - ctrl_us
+    return {
+        "faults": sup["faults"],
+        "fault_kinds": sorted({f["kind"] for f in sup["faults"]}),
+        "injected_faults": list(getattr(bot, "injected", [])),
+        "safe_state": sup["safe_state"],
+        "late_ticks": sup["late_ticks"],
+        "watchdog_overruns": sup["watchdog"]["overruns"],
+        "watchdog": sup["watchdog"],
+        "checks": supervisor.checks,
+        "controller_us_median": float(np.median(ctrl_us)) if ctrl_us.size else float("nan"),
+        "supervisor_overhead_us_median": float(np.median(overhead)) if overhead.size else float("nan"),
+    }
 
 
 def _rms(x: np.ndarray) -> float:
@@ -171,14 +277,15 @@ def _max(x: np.ndarray) -> float:
 
 
 def _summary(
-    sc: Scenario, ticks: int, dt: float, wall: float, tick_us: np.ndarray, zmp_err: np.ndarray,
+    sc: Scenario, ticks: int, dt: float, wall: float, t: np.ndarray, tick_us: np.ndarray,
+    zmp_err: np.ndarray,
     com_err: np.ndarray, feet_pos: np.ndarray, feet_ori: np.ndarray, nan_commands: int,
     limit_violations: int, fall_time: float | None, clipped: int, log: RunLog,
 ) -> dict[str, Any]:
     summary: dict[str, Any] = {
         "scenario": sc.kind,
         "zmp_mode": sc.zmp,
-        "duration_s": ticks * dt,
+        "duration_s": float(t[-1] + dt) if t.size else 0.0,
         "fell": fall_time is not None,
         "fall_time_s": fall_time,
         "ticks": ticks,
@@ -187,7 +294,7 @@ def _summary(
         "clipped_commands": clipped,
         "tick_us_median": float(np.median(tick_us)),
         "tick_us_p99": float(np.percentile(tick_us, 99)),
-        "real_time_factor": ticks * dt / max(wall, 1e-9),
+        "real_time_factor": (float(t[-1] + dt) if t.size else 0.0) / max(wall, 1e-9),
         "com_err_rms_m": _rms(com_err),
         "com_err_max_m": _max(com_err),
         "feet_pos_err_max_m": _max(feet_pos),
@@ -198,7 +305,6 @@ def _summary(
     }
     if sc.push.force > 0:
         end = sc.push.at + sc.push.duration
-        t = np.arange(ticks) * dt
         after = t >= end
         outside = after & ~(np.nan_to_num(zmp_err, nan=1.0) < ZMP_RECOVERY_BAND)
         if fall_time is not None:
@@ -237,14 +343,23 @@ def _periodicity(log: RunLog, period: float) -> float | None:
     return worst
 
 
-def write_outputs(out: Path, log: RunLog, summary: dict[str, Any]) -> None:
-    """``log.csv``, ``summary.json`` and the figures into ``out``."""
+def write_outputs(out: Path, log: RunLog, summary: dict[str, Any], figures: bool = True) -> None:
+    """``log.csv``, ``summary.json`` and (unless ``figures`` is False) the figures into ``out``."""
     from wbc.plots.figures import save_figures
 
     out.mkdir(parents=True, exist_ok=True)
     log.write_csv(out / "log.csv")
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    save_figures(log.as_dict(), out, title=_title(summary))
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json) + "\n")
+    if figures:
+        save_figures(log.as_dict(), out, title=_title(summary))
+
+
+def _json(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return str(value)
 
 
 def _title(summary: dict[str, Any]) -> str:

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from wbc.controller.zmp_regulation import REGULATORS
-from wbc.exceptions import WbcError
+from wbc.exceptions import FaultSpecError, WbcError
+from wbc.sim.faults import Fault
 
 
 class ScenarioError(WbcError):
@@ -46,6 +48,11 @@ class Scenario:
     kind: ``"stand"`` (constant references, optional push) or ``"squat"`` (CoM height
     ``z0 − A + A cos(2π f t)``). zmp: regulator mode (``off``, ``paper``, ``damping``).
     settle [s]: time the robot rests on the floor before the controller starts.
+    zmp_gains: the regulator's gains (``make_regulator``); controller: further keyword
+    arguments of ``paper_stack`` (e.g. ``{"sag_compensation": False}``) for experiments.
+    faults: `wbc.sim.faults.Fault` to inject. weight_shift [m]: move the CoM reference this far
+    along the line from the right sole to the left (+: onto the left foot), in 1 s from
+    ``weight_shift_at`` [s] (a smoothstep).
     """
 
     kind: str = "stand"
@@ -61,6 +68,10 @@ class Scenario:
     seed: int = 0
     log_rate: float = 200.0
     zmp_gains: dict[str, float] = field(default_factory=dict)
+    controller: dict[str, Any] = field(default_factory=dict)
+    faults: list[Fault] = field(default_factory=list)
+    weight_shift: float = 0.0
+    weight_shift_at: float = 1.0
 
     def validate(self) -> Scenario:
         """Check every field; raise ScenarioError naming the first bad one."""
@@ -79,12 +90,22 @@ class Scenario:
             ("force noise", self.force_noise, 0.0, 100.0, False),
             ("encoder noise", self.encoder_noise, 0.0, 0.1, False),
             ("log rate", self.log_rate, 0.0, 1000.0, True),
+            ("weight shift time", self.weight_shift_at, 0.0, 3600.0, False),
         ]
         for name, value, lo, hi, strict in checks:
             v = float(value)
             if not math.isfinite(v) or v < lo or v > hi or (strict and v == lo):
                 bound = f"{'(' if strict else '['}{lo}, {hi}]"
                 raise ScenarioError(f"{name} must be in {bound}, got {value}")
+        if not (math.isfinite(float(self.weight_shift)) and abs(self.weight_shift) <= 0.06):
+            raise ScenarioError(f"weight shift must be in [-0.06, 0.06] m, got {self.weight_shift}")
+        for fault in self.faults:
+            if not isinstance(fault, Fault):
+                raise ScenarioError(f"faults must be wbc.sim.faults.Fault objects, got {fault!r}")
+            try:
+                fault.validate()
+            except FaultSpecError as exc:
+                raise ScenarioError(str(exc)) from None
         if not math.isfinite(self.push.direction):
             raise ScenarioError(f"push direction must be finite [deg], got {self.push.direction}")
         return self

@@ -12,6 +12,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from wbc import kernels
 from wbc.exceptions import InvalidGain, SensorError
 
 __all__ = ["FilteredDerivative", "LowPass", "lowpass_alpha"]
@@ -163,6 +164,12 @@ class FilteredDerivative:
         if not self._lp.initialised:
             self._lp.update(x)
             self._d.fill(0.0)
+            return self._d
+        lp = self._lp
+        if kernels.ENABLED and type(x) is np.ndarray and x.ndim == 1 and x.shape == lp._shape:
+            # the same arithmetic in one compiled call (performance only)
+            kernels.lowpass_derivative(x.astype(float, copy=False), lp._y, lp._tmp, self._prev,
+                                       self._d, lp._alpha, self._inv_dt)
             return self._d
         np.copyto(self._prev, self._lp.value)
         y = self._lp.update(x)

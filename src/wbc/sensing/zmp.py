@@ -15,6 +15,7 @@ from operator import mul
 import numpy as np
 from numpy.typing import ArrayLike
 
+from wbc import kernels
 from wbc.exceptions import InvalidGain, SensorError
 
 __all__ = ["HOAP3_SENSOR_XY", "ZmpEstimator", "ZmpMeasurement", "zmp_from_forces"]
@@ -30,6 +31,7 @@ HOAP3_SENSOR_XY.flags.writeable = False
 _ABSURD_FORCE = 1e300
 """Readings above this [N] are over_range even without `max_force` (keeps sums finite)."""
 
+_F64 = np.dtype(np.float64)
 _ZERO2 = np.zeros(2)
 _ZERO2.flags.writeable = False
 
@@ -143,7 +145,7 @@ class ZmpEstimator:
     """
 
     __slots__ = (
-        "_k_l", "_k_r", "_limit", "_pos_l", "_pos_r", "_px_l", "_px_r", "_py_l", "_py_r",
+        "_k_l", "_k_r", "_limit", "_out", "_pos_l", "_pos_r", "_px_l", "_px_r", "_py_l", "_py_r",
         "max_force", "min_load", "negative_tolerance",
     )
 
@@ -164,6 +166,7 @@ class ZmpEstimator:
         self._k_l, self._k_r = self._pos_l.shape[0], self._pos_r.shape[0]
         self._px_l, self._py_l = self._pos_l[:, 0].tolist(), self._pos_l[:, 1].tolist()
         self._px_r, self._py_r = self._pos_r[:, 0].tolist(), self._pos_r[:, 1].tolist()
+        self._out = np.zeros(9)
 
     @property
     def left_sensor_xy(self) -> np.ndarray:
@@ -213,6 +216,29 @@ class ZmpEstimator:
             return 0.0, 0.0, w, False
         return sum(map(mul, clipped, px)) / w, sum(map(mul, clipped, py)) / w, w, True
 
+    def _update_compiled(
+        self, fl: np.ndarray, fr: np.ndarray, R_left: np.ndarray, R_right: np.ndarray
+    ) -> ZmpMeasurement | None:
+        """`update` in one compiled call (performance only, the same arithmetic) for
+        fault-free readings; None when the readings need the fault analysis of `update`."""
+        out = self._out
+        code = kernels.zmp_estimate(
+            fl, fr, self._pos_l, self._pos_r, R_left, R_right, self.negative_tolerance,
+            self._limit, self.min_load, out,
+        )
+        if code < 0:
+            return None
+        xl, yl, wl, xr, yr, wr, alpha, ex, ey = out.tolist()
+        vl, vr = bool(code & 1), bool(code & 2)
+        if vl:
+            status = "ok" if vr else "single_support_left"
+        else:
+            status = "single_support_right" if vr else "no_contact"
+        return ZmpMeasurement(
+            _vec2(xl, yl), _vec2(xr, yr), vl, vr, wl, wr, alpha, _vec2(ex, ey),
+            vl or vr, status, (),
+        )
+
     def update(
         self,
         f_left: ArrayLike,
@@ -227,6 +253,10 @@ class ZmpEstimator:
         """
         fl = _forces(f_left, self._k_l, "f_left")
         fr = _forces(f_right, self._k_r, "f_right")
+        if kernels.ENABLED and _plain_rotation(R_left) and _plain_rotation(R_right):
+            measurement = self._update_compiled(fl, fr, R_left, R_right)
+            if measurement is not None:
+                return measurement
         rl = _rotation(R_left, "R_left")
         rr = _rotation(R_right, "R_right")
         faults: list[str] = []
@@ -258,6 +288,11 @@ class ZmpEstimator:
             _vec2(xl, yl), _vec2(xr, yr), vl, vr, wl, wr, alpha, _vec2(ex, ey),
             vl or vr, status, tuple(faults),
         )
+
+
+def _plain_rotation(R: object) -> bool:
+    """True for a float64 (3, 3) ndarray (what the compiled path takes as it is)."""
+    return type(R) is np.ndarray and R.shape == (3, 3) and R.dtype == _F64
 
 
 def _rotate(r: tuple[float, float, float, float] | None, x: float, y: float) -> tuple[float, float]:

@@ -13,7 +13,7 @@ and for a joint-space (identity) level, which fills the remaining null space and
 Errors are position errors (m, rad), so Δq is a joint displacement (rad). ``⁺`` is
 :func:`wbc.solver.pseudoinverse.damped_pinv`. :func:`solve_recursive` is the plain reference
 with explicit n×n projectors; :class:`RecursiveSolver` is the same math for the 1 kHz tick,
-with preallocated buffers and no n×n matrix at all.
+with preallocated buffers and no n×n matrix at all, compiled (``wbc.kernels``) or in NumPy.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from wbc import kernels
 from wbc.exceptions import InvalidReference, SolverError
 from wbc.solver.pseudoinverse import (
     DEFAULT_DAMPING,
@@ -38,6 +39,8 @@ __all__ = ["RecursiveSolver", "SolveResult", "StackLevel", "solve_recursive"]
 
 _PROJ_RTOL = 1e-10
 """Singular values of J̃_k below this fraction of max|J_k| are projection round-off: zero."""
+_F64 = np.dtype(np.float64)
+_NO_IDENTITY = np.zeros(0)
 
 
 class StackLevel(NamedTuple):
@@ -181,6 +184,12 @@ class RecursiveSolver:
     preallocated buffers, and never forms P: J_k P_{k-1} = J_k − (J_k [J̃_1⁺ …]) [J̃_1; …] and
     P_{K-1} v = v − [J̃_1⁺ …] ([J̃_1; …] v). Buffers grow if a stack has more than ``max_rows``
     task rows in all. Not thread-safe (one solver per controller).
+
+    ``jit``: use the compiled kernels (``wbc.kernels``: one call per level, the pseudo-inverse
+    through a Jacobi eigen-decomposition of the m×m Gram matrix); False is the plain NumPy
+    path, None the default (compiled when numba is available). Both give the same Δq to
+    rounding, and the compiled path hands any stack with NaN, inf or extreme values to the
+    NumPy path, so both raise the same errors.
     """
 
     def __init__(
@@ -190,30 +199,142 @@ class RecursiveSolver:
         threshold: float = DEFAULT_THRESHOLD,
         rank_tol: float = DEFAULT_RANK_TOL,
         max_rows: int | None = None,
+        *,
+        jit: bool | None = None,
     ) -> None:
         self.n = _check_n(n)
         check_damping_params(damping, threshold, rank_tol)
         self.damping = float(damping)
         self.threshold = float(threshold)
         self.rank_tol = float(rank_tol)
+        self.jit = kernels.resolve(jit)
         rows = self.n if max_rows is None else max(int(max_rows), 1)
-        self._Jt = np.empty((rows, self.n))
-        self._Jpt = np.empty((rows, self.n))
-        self._dq = np.empty(self.n)
+        self._rows = 0
+        self._work_size = 0
+        self._state = np.empty(0)
+        self._layout(rows, self._work_needed(rows, min(rows, 6)))
+
+    def _work_needed(self, rows: int, m: int) -> int:
+        """Scratch for a level of m rows: m (r + 2m + n) for A, G, U, W, and 2n + r."""
+        return max(m * (rows + 2 * m + self.n) + 1, 2 * self.n + rows)
+
+    def _layout(self, rows: int, work: int) -> None:
+        """One buffer for everything the compiled path writes: [Δq (n) | J̃ stack (rows × n) |
+        J̃⁺ᵀ stack (rows × n) | scratch]; the filled rows are kept."""
+        n = self.n
+        old = self._state
+        old_rows = self._rows
+        state = np.empty(n + 2 * rows * n + work)
+        self._state, self._rows, self._work_size = state, rows, work
+        self._dq = state[:n]
+        self._Jt = state[n : n + rows * n].reshape(rows, n)
+        self._Jpt = state[n + rows * n : n + 2 * rows * n].reshape(rows, n)
+        self._work = state[n + 2 * rows * n :]
+        if old.size:
+            self._dq[:] = old[:n]
+            kept = min(old_rows, rows) * n
+            self._Jt.flat[:kept] = old[n : n + kept]
+            self._Jpt.flat[:kept] = old[n + old_rows * n : n + old_rows * n + kept]
 
     def _reserve(self, rows: int) -> None:
         """Make room for ``rows`` stacked task rows, keeping the rows already filled."""
-        if rows <= self._Jt.shape[0]:
+        if rows <= self._rows:
             return
-        size = max(rows, 2 * self._Jt.shape[0])
-        for name in ("_Jt", "_Jpt"):
-            old = getattr(self, name)
-            new = np.empty((size, self.n))
-            new[: old.shape[0]] = old
-            setattr(self, name, new)
+        size = max(rows, 2 * self._rows)
+        self._layout(size, max(self._work_size, self._work_needed(size, 6)))
+
+    def _reserve_work(self, m: int) -> None:
+        """Scratch for a level of m rows (see ``_work_needed``)."""
+        size = self._work_needed(self._rows, m)
+        if self._work_size < size:
+            self._layout(self._rows, size)
 
     def solve(self, levels: Sequence[StackLevel]) -> np.ndarray:
         """Δq (n,), rad, for a stack ordered highest priority first (a new array)."""
+        if self.jit:
+            dq = self._solve_jit(levels)
+            if dq is not None:
+                return dq
+        return self._solve_numpy(levels)
+
+    def _solve_jit(self, levels: Sequence[StackLevel]) -> np.ndarray | None:
+        """The compiled path; None when the stack needs the NumPy path (odd types, shapes,
+        non-finite or extreme values), which then validates, rescales or raises.
+
+        Stacks of one to four task levels (and the identity level) take one compiled call,
+        longer ones one call per level."""
+        n = self.n
+        count = len(levels)
+        if count == 0:
+            return None
+        tasks = []
+        identity = None
+        rows = 0
+        m_max = 0
+        try:
+            for k in range(count):
+                J, e = levels[k]
+                if type(e) is not np.ndarray or (e.dtype is not _F64 and e.dtype != _F64):
+                    return None
+                if J is None:
+                    if k != count - 1 or e.shape != (n,):
+                        return None
+                    identity = e
+                    continue
+                if type(J) is not np.ndarray or (J.dtype is not _F64 and J.dtype != _F64):
+                    return None
+                shape = J.shape
+                if len(shape) != 2 or shape[1] != n:
+                    return None
+                m = shape[0]
+                if e.shape != (m,) or m == 0:
+                    return None
+                tasks.append(J)
+                tasks.append(e)
+                rows += m
+                if m > m_max:
+                    m_max = m
+        except (TypeError, ValueError):  # not a (J, e) pair: the NumPy path says what is wrong
+            return None
+        if rows > self._rows:
+            self._reserve(rows)
+        if m_max * (rows + 2 * m_max + n) >= self._work_size:
+            self._reserve_work(m_max)
+        state, R = self._state, self._rows
+        lam, eps, tol = self.damping, self.threshold, self.rank_tol
+        has_identity = identity is not None
+        if identity is None:
+            identity = _NO_IDENTITY
+        levels_count = len(tasks) // 2
+        if levels_count == 2:  # the paper's stack first
+            status = kernels.solve_2(*tasks, identity, has_identity, state, R, lam, eps, tol)
+        elif levels_count == 1:
+            status = kernels.solve_1(*tasks, identity, has_identity, state, R, lam, eps, tol)
+        elif levels_count == 3:
+            status = kernels.solve_3(*tasks, identity, has_identity, state, R, lam, eps, tol)
+        elif levels_count == 4:
+            status = kernels.solve_4(*tasks, identity, has_identity, state, R, lam, eps, tol)
+        else:
+            status = self._solve_levels(tasks, identity if has_identity else None)
+        return None if status else self._dq.copy()
+
+    def _solve_levels(self, tasks: list[np.ndarray], identity: np.ndarray | None) -> int:
+        """Any number of task levels, one compiled call each; the status of the kernels."""
+        dq, Jt, Jpt, work = self._dq, self._Jt, self._Jpt, self._work
+        lam, eps, tol = self.damping, self.threshold, self.rank_tol
+        dq.fill(0.0)
+        r = 0
+        for k in range(0, len(tasks), 2):
+            J, e = tasks[k], tasks[k + 1]
+            if kernels.solve_level(J, e, r, Jt, Jpt, dq, lam, eps, tol, work):
+                return 1
+            r += J.shape[0]
+        if identity is not None and kernels.solve_identity(identity, r, Jt, Jpt, dq, work):
+            return 1
+        return 0
+
+    def _solve_numpy(self, levels: Sequence[StackLevel]) -> np.ndarray:
+        """The plain NumPy path (also the fallback of the compiled one)."""
         dq = self._dq
         dq.fill(0.0)
         r = 0

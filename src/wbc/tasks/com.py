@@ -7,11 +7,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from wbc import kernels
 from wbc.model.kinematics import Kinematics
-from wbc.tasks.task import Task, TickContext, check_vector
+from wbc.tasks.task import Task, TickContext, check_gain, check_vector
 
 if TYPE_CHECKING:
     from wbc.controller.zmp_regulation import ZmpRegulator
+
+_F64 = np.dtype(np.float64)
 
 #: A CoM reference: ``t [s] -> (position (3,) [m], velocity (3,) [m/s])``, reference sole frame.
 ComReference = Callable[[float], tuple[np.ndarray, np.ndarray]]
@@ -23,6 +26,20 @@ class ComTask(Task):
     The injection comes from a ZMP regulator (``wbc.controller.zmp_regulation``) fed by the
     foot force sensors; ``regulator=None`` is the plain CoM task. ``error`` holds the pure
     CoM error ``CoM_d − CoM`` (what a user wants to see), ``injection`` the regulator's part.
+
+    ``lead`` [s] ≥ 0: the reference velocity is fed forward over ``dt + lead`` instead of one
+    tick. With ``q_ref = q + Δq`` on the measured ``q``, a position servo of stiffness ``k``
+    and joint damping ``d`` trails a moving reference by ``(d/k) q̇``; ``lead = d/k`` (0.04 s
+    for the simulated HOAP-3) cancels that lag.
+
+    ``align_to_support`` [s] or None: move the target's x, y from where it was captured onto
+    the support centre (the point of the segment between the two sole centres closest to the
+    CoM) over that many seconds (a smoothstep, from the first tick after ``reset``), then
+    keep it there, also on top of a ``reference``. The ZMP regulators want each foot's ZMP at
+    its sole centre; statically that puts the CoM over the support centre, so a target
+    captured a few millimetres off it (the sagged stance) would be a standing conflict that
+    the regulator's integral resolves by holding a permanent offset, which shows as a CoM
+    error. None (default) keeps the target where it was captured.
     """
 
     unit = "m"
@@ -32,8 +49,18 @@ class ComTask(Task):
         gain: float | np.ndarray = 1.0,
         regulator: ZmpRegulator | None = None,
         name: str = "com",
+        lead: float = 0.0,
+        align_to_support: float | None = None,
     ):
         super().__init__(name, 3, gain)
+        self.lead = float(check_gain(lead, 1, f"lead of task {name!r} [s]", allow_zero=True)[0])
+        self.align_to_support = (
+            None if align_to_support is None
+            else float(check_gain(align_to_support, 1, f"align_to_support of task {name!r} [s]",
+                                  allow_zero=True)[0])
+        )
+        self._align: tuple[float, np.ndarray] | None = None
+        self._align_applied = np.zeros(2)
         self.regulator = regulator
         self.desired: np.ndarray | None = None
         self.velocity = np.zeros(3)
@@ -53,17 +80,66 @@ class ComTask(Task):
             self.set_target(kin.com())
         if self.regulator is not None:
             self.regulator.reset()
+        self._align = None
+        self._align_applied[:] = 0.0
+
+    def support_centre(self, kin: Kinematics) -> np.ndarray:
+        """The point (x, y) [m] of the segment between the sole centres closest to the CoM."""
+        p_l = kin.sole_pose("left")[1][:2]
+        p_r = kin.sole_pose("right")[1][:2]
+        d = p_l - p_r
+        dd = float(d @ d)
+        a = 0.5 if dd < 1e-12 else float(np.clip((kin.com()[:2] - p_r) @ d / dd, 0.0, 1.0))
+        return a * p_l + (1.0 - a) * p_r
+
+    def _align_target(self, kin: Kinematics, t: float) -> None:
+        """Shift ``desired`` x, y toward the support centre (see ``align_to_support``)."""
+        if self._align is None:
+            self._align = (t, self.support_centre(kin) - self.desired[:2])
+        t0, offset = self._align
+        duration = self.align_to_support
+        s = 1.0 if duration <= 0 else min(max((t - t0) / duration, 0.0), 1.0)
+        shift = (s * s * (3.0 - 2.0 * s)) * offset
+        if self.reference is not None:  # the reference rewrote the target this tick
+            self._align_applied[:] = 0.0
+        self.desired[:2] += shift - self._align_applied
+        self._align_applied[:] = shift
 
     def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[np.ndarray, np.ndarray]:
+        jit = kin.jit
         if self.reference is not None:
             pos, vel = self.reference(ctx.t)
-            self.set_target(pos, vel)
+            if not (jit and self._set_target_jit(pos, vel)):
+                self.set_target(pos, vel)
         elif self.desired is None:
             self.reset(kin)
+        if self.align_to_support is not None:
+            self._align_target(kin, ctx.t)
         com = kin.com()
+        if jit:  # the same arithmetic in two compiled calls around the regulator
+            kernels.sub3(self.desired, com, self.error)
+            if self.regulator is not None:
+                self.injection[:2] = self.regulator.update(ctx.zmp, com, ctx.dt)
+            kernels.com_task_input(self._gain, self.error, self.injection, self.velocity,
+                                   ctx.dt + self.lead, self._e)
+            return kin.com_jacobian(), self._e
         np.subtract(self.desired, com, out=self.error)
         if self.regulator is not None:
             self.injection[:2] = self.regulator.update(ctx.zmp, com, ctx.dt)
         np.multiply(self.gain, self.error + self.injection, out=self._e)
-        self._e += self.velocity * ctx.dt
+        self._e += self.velocity * (ctx.dt + self.lead)
         return kin.com_jacobian(), self._e
+
+    def _set_target_jit(self, pos: np.ndarray, vel: np.ndarray) -> bool:
+        """``set_target(pos, vel)`` for clean float (3,) arrays (new arrays, as there), checked
+        and copied in one compiled call; False (nothing done) otherwise: the caller then uses
+        ``set_target``, which converts or raises."""
+        if type(pos) is not np.ndarray or type(vel) is not np.ndarray:
+            return False
+        if pos.shape != (3,) or vel.shape != (3,) or pos.dtype != _F64 or vel.dtype != _F64:
+            return False
+        desired, velocity = np.empty(3), np.empty(3)
+        if not kernels.copy_finite(pos, vel, desired, velocity):
+            return False
+        self.desired, self.velocity = desired, velocity
+        return True

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from wbc import kernels
 from wbc.exceptions import TaskDefinitionError
 from wbc.model.kinematics import Kinematics
 from wbc.model.so3 import orientation_error
@@ -64,6 +65,11 @@ class FrameTask(Task):
         if self.p_desired is None or self.R_desired is None:
             self.reset(kin)
         R, p = kin.frame_pose(self.frame)
+        if kin.jit:  # the same arithmetic in one compiled call
+            rows = self.rows
+            kernels.pose_task(R, p, self.R_desired, self.p_desired, self._gain, self.velocity,
+                              ctx.dt, rows.start, rows.stop, self.error, self._e)
+            return kin.frame_jacobian(self.frame)[rows], self._e
         self._full[:3] = self.p_desired - p
         self._full[3:] = orientation_error(R, self.R_desired)
         self.error[:] = self._full[self.rows]

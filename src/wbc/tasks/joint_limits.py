@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from wbc import kernels
 from wbc.model.kinematics import Kinematics
 from wbc.model.robot import RobotModel
 from wbc.tasks.task import Task, TickContext, check_gain
@@ -59,6 +60,9 @@ class JointLimitTask(Task):
         return float(np.sum(self._scale * 0.5 * (q - self.q_med) ** 2))
 
     def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[None, np.ndarray]:
+        if kin.jit:  # the same arithmetic in one compiled call
+            kernels.joint_limit_error(kin.q, self.q_med, -self._beta, self._scale, self.error)
+            return None, self.error
         np.subtract(kin.q, self.q_med, out=self.error)
         self.error *= -self._beta * self._scale
         return None, self.error

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from wbc import kernels
 from wbc.model.kinematics import Kinematics
 from wbc.model.so3 import orientation_error
 from wbc.tasks.task import Task, TickContext, check_rotation, check_vector
@@ -44,6 +45,10 @@ class RelativeFootPoseTask(Task):
         if self.p_desired is None or self.R_desired is None:
             self.reset(kin)
         R, p = kin.relative_foot_pose()
+        if kin.jit:  # the same arithmetic in one compiled call
+            kernels.pose_task(R, p, self.R_desired, self.p_desired, self._gain, self.velocity,
+                              ctx.dt, 0, 6, self.error, self._e)
+            return kin.relative_foot_jacobian(), self._e
         self.error[:3] = self.p_desired - p
         self.error[3:] = orientation_error(R, self.R_desired)
         np.multiply(self.gain, self.error, out=self._e)

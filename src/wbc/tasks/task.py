@@ -64,8 +64,11 @@ class Task(ABC):
         return f"{self.name:<18} dim {self.dim}  |ε| = {np.linalg.norm(self.error):.3e} {self.unit}"
 
 
-def check_gain(value: Any, dim: int, what: str, upper: float | None = None) -> np.ndarray:
-    """A positive gain (scalar or per row) as an array of shape (dim,), or InvalidGain."""
+def check_gain(
+    value: Any, dim: int, what: str, upper: float | None = None, allow_zero: bool = False
+) -> np.ndarray:
+    """A positive (or, with ``allow_zero``, non-negative) gain, scalar or per row, as an
+    array of shape (dim,), or InvalidGain."""
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -74,8 +77,8 @@ def check_gain(value: Any, dim: int, what: str, upper: float | None = None) -> n
         arr = np.full(dim, float(arr))
     if arr.shape != (dim,):
         raise InvalidGain(f"{what} must be a scalar or have shape ({dim},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise InvalidGain(f"{what} must be finite and > 0, got {arr}")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0) or (not allow_zero and np.any(arr == 0)):
+        raise InvalidGain(f"{what} must be finite and {'>=' if allow_zero else '>'} 0, got {arr}")
     if upper is not None and np.any(arr > upper):
         raise InvalidGain(f"{what} must be <= {upper} (fraction of the error per tick), got {arr}")
     return arr

@@ -1,0 +1,404 @@
+"""``wbc bench``: what one control tick costs, and how fast the closed loop runs.
+
+The tick timed is the HOAP-3 controller of the paper (``paper_stack(robot, zmp="damping",
+literal=True)``: feet relative pose ≻ CoM with the CoM-velocity-damping ZMP regulator ≻
+joint-limit avoidance), fed the foot forces, on a *kinematic loop* (the command of one tick is
+the measured posture of the next) following the squat reference (3 cm at 0.25 Hz) after a
+warm-up. Each tick is timed as a whole (``perf_counter_ns`` around ``step``) and by stage
+(``TickInfo.timings_ns``: kinematics, tasks — ZMP estimate, task errors and Jacobians —,
+solve, limits).
+
+The machine is noisy (2 shared cores), so absolute figures move from run to run; what is
+stable is the ratio to the baselines measured *in the same run*, interleaved block by block
+with ours so that load changes hit them alike:
+
+- ``numpy``: the same controller on its plain NumPy path (``jit=False``: what the tick was
+  before the compiled kernels);
+- ``reference``: the NumPy path with the reference solver ``wbc.solver.solve_recursive``
+  (explicit n×n projectors).
+
+The closed-loop real-time factor (simulated seconds per wall second) is measured on a lean
+loop: read the simulated sensors, ``step`` the controller, command, step MuJoCo, with no
+logging, figures or safety supervisor (``wbc run`` adds those; its summary reports its own
+factor). The pink and mink comparison needs optional packages: ``benchmarks/compare.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from wbc import kernels
+from wbc.controller import STAGES, SquatReference, WholeBodyController, paper_stack
+from wbc.model import load_robot
+from wbc.model.robot import RobotModel
+from wbc.solver import solve_recursive
+
+__all__ = ["add_arguments", "run"]
+
+_BLOCK = 500
+"""Ticks per block; the variants run block after block, interleaved."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``wbc bench``."""
+    parser.add_argument("--ticks", type=int, default=10_000,
+                        help="timed ticks per variant, after the warm-up (default 10000)")
+    parser.add_argument("--warmup", type=int, default=1_000,
+                        help="untimed ticks first (default 1000)")
+    parser.add_argument("--no-baseline", action="store_true",
+                        help="time only our tick (no NumPy and reference-solver baselines)")
+    parser.add_argument("--no-default-stack", action="store_true",
+                        help="do not also time the default paper_stack (posture tasks, sag "
+                        "compensation)")
+    parser.add_argument("--sim-seconds", type=float, default=5.0,
+                        help="simulated seconds of each closed-loop run (0: skip; default 5)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead")
+
+
+# ----- the tick ------------------------------------------------------------------------------
+
+
+def _forces(robot: RobotModel, k: int) -> dict[str, np.ndarray]:
+    """Plausible foot forces for tick k: the weight shared by the 8 sensors, a slow ripple."""
+    mg = robot.total_mass * 9.81
+    t = k * 0.001
+    out = {}
+    for s, side in enumerate(("left", "right")):
+        n = len(robot.feet[side].sensor_xy)
+        phase = np.arange(n) + 4 * s
+        out[side] = mg / (2 * n) * (1.0 + 0.05 * np.sin(2 * np.pi * 0.5 * t + phase))
+    return out
+
+
+class _ReferenceSolver:
+    """``solve_recursive`` (explicit projectors) behind the ``RecursiveSolver`` interface."""
+
+    def __init__(self, n: int, damping: float, threshold: float, rank_tol: float) -> None:
+        self.n, self.damping, self.threshold, self.rank_tol = n, damping, threshold, rank_tol
+
+    def solve(self, levels: Any) -> np.ndarray:
+        return solve_recursive(levels, self.n, self.damping, self.threshold, self.rank_tol).dq
+
+
+def make_controller(robot: RobotModel, stack: str = "three", variant: str = "ours"
+                    ) -> WholeBodyController:
+    """The controller timed: ``stack`` "three" (the paper's) or "default" (``paper_stack``'s
+    defaults); ``variant`` "ours", "numpy" (``jit=False``) or "reference" (also
+    ``solve_recursive``)."""
+    literal = stack == "three"
+    if variant == "ours":
+        ctrl = paper_stack(robot, zmp="damping", literal=literal)
+    else:
+        with kernels.disabled():  # every part built here takes the NumPy path
+            ctrl = paper_stack(robot, zmp="damping", literal=literal)
+        if variant == "reference":
+            s = ctrl.solver
+            ctrl.solver = _ReferenceSolver(robot.n, s.damping, s.threshold, s.rank_tol)
+    return ctrl
+
+
+@dataclass
+class _Loop:
+    """One controller on its own kinematic loop, advanced block by block."""
+
+    name: str
+    ctrl: WholeBodyController
+    robot: RobotModel
+    numpy_path: bool
+    k: int = 0
+    q: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    tick_ns: list[int] = field(default_factory=list)
+    stage_ns: list[list[int]] = field(default_factory=list)
+
+    def start(self) -> None:
+        self.q = self.robot.posture()
+        self.ctrl.reset(self.q)
+        com = self.ctrl.task("com")
+        com.reference = SquatReference(com.desired, 0.03, 0.25)
+
+    def advance(self, ticks: int, record: bool) -> None:
+        ctrl, robot = self.ctrl, self.robot
+        forces = [_forces(robot, self.k + i) for i in range(ticks)]
+        now = time.perf_counter_ns
+        timings = ctrl.info.timings_ns
+        q = self.q
+        tick_ns, stage_ns = self.tick_ns, self.stage_ns
+        if self.numpy_path:
+            saved, kernels.ENABLED = kernels.ENABLED, False
+        try:
+            for i in range(ticks):
+                t = (self.k + i) * 0.001
+                t0 = now()
+                q_ref = ctrl.step(t, q, forces[i])
+                t1 = now()
+                q[:] = q_ref
+                if record:
+                    tick_ns.append(t1 - t0)
+                    stage_ns.append([timings[s] for s in STAGES])
+        finally:
+            if self.numpy_path:
+                kernels.ENABLED = saved
+        self.k += ticks
+
+
+def _stats(ns: list[int]) -> dict[str, float]:
+    us = np.asarray(ns, dtype=float) * 1e-3
+    return {
+        "median": float(np.median(us)),
+        "p99": float(np.percentile(us, 99)),
+        "max": float(us.max()),
+        "mean": float(us.mean()),
+    }
+
+
+def time_ticks(
+    robot: RobotModel, ticks: int, warmup: int, variants: list[tuple[str, str, str]],
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """Time ``variants`` (name, stack, variant) interleaved; per name the tick and stage stats."""
+    loops = []
+    for name, stack, variant in variants:
+        loop = _Loop(name, make_controller(robot, stack, variant), robot, variant != "ours")
+        loop.start()
+        loops.append(loop)
+    for loop in loops:
+        loop.advance(warmup, record=False)
+    done = 0
+    while done < ticks:
+        block = min(_BLOCK, ticks - done)
+        for loop in loops:
+            loop.advance(block, record=True)
+        done += block
+        if progress is not None:
+            progress(f"{done}/{ticks} ticks")
+    out: dict[str, dict[str, Any]] = {}
+    for loop in loops:
+        stages = np.asarray(loop.stage_ns, dtype=float) * 1e-3
+        out[loop.name] = {
+            "tick_us": _stats(loop.tick_ns),
+            "stages_us_median": {s: float(np.median(stages[:, i])) for i, s in enumerate(STAGES)},
+            "ticks": len(loop.tick_ns),
+            "tasks": len(loop.ctrl.tasks),
+        }
+    return out
+
+
+# ----- the closed loop -----------------------------------------------------------------------
+
+
+def closed_loop(robot: RobotModel, kind: str, seconds: float, stack: str = "three"
+                ) -> dict[str, float | bool]:
+    """Real-time factor of a lean closed loop (controller + MuJoCo, no logging)."""
+    from wbc.sim.mujoco_backend import MujocoRobot
+
+    sim = MujocoRobot(robot)
+    sim.reset()
+    sim.settle(1.0)
+    ctrl = paper_stack(robot, zmp="damping", dt=sim.dt, literal=stack == "three")
+    state = sim.read()
+    t0 = sim.time
+    ctrl.reset(state.q)
+    if kind == "squat":
+        com = ctrl.task("com")
+        com.reference = SquatReference(com.desired, 0.03, 0.25)
+    ticks = round(seconds / sim.dt)
+    now = time.perf_counter_ns
+    ctrl_ns = 0
+    fell = False
+    wall0 = now()
+    for k in range(ticks):
+        state = sim.read()
+        c0 = now()
+        q_ref = ctrl.step(sim.time - t0, state.q, state.forces)
+        ctrl_ns += now() - c0
+        sim.command(q_ref)
+        sim.step()
+        if k % 100 == 0 and sim.fell():
+            fell = True
+            break
+    wall = (now() - wall0) * 1e-9
+    simulated = (k + 1) * sim.dt
+    return {
+        "real_time_factor": simulated / wall,
+        "simulated_s": simulated,
+        "wall_s": wall,
+        "controller_share": ctrl_ns * 1e-9 / wall,
+        "controller_us_mean": ctrl_ns * 1e-3 / (k + 1),
+        "fell": fell,
+    }
+
+
+# ----- the command ---------------------------------------------------------------------------
+
+
+def machine() -> dict[str, Any]:
+    """What the figures were measured on."""
+    import mujoco
+    import pinocchio
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    info = {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pinocchio": pinocchio.__version__,
+        "mujoco": mujoco.__version__,
+        "numba": None,
+        "compiled_kernels": kernels.ENABLED,
+    }
+    if kernels.HAVE_NUMBA:
+        import numba
+
+        info["numba"] = numba.__version__
+    try:
+        info["load_average_1min"] = os.getloadavg()[0]
+    except OSError:
+        pass
+    return info
+
+
+def run(args: argparse.Namespace) -> int:
+    """``wbc bench``: print the tick table (or ``--json``); 0 on success, 2 on bad options."""
+    if args.ticks < 1 or args.warmup < 0 or not math.isfinite(args.sim_seconds) or \
+            args.sim_seconds < 0:
+        print("wbc bench: error: --ticks must be >= 1, --warmup and --sim-seconds >= 0",
+              file=sys.stderr)
+        return 2
+    quiet = args.json
+
+    def say(text: str) -> None:
+        if not quiet:
+            print(f"  ... {text}", file=sys.stderr, flush=True)
+
+    robot = load_robot("hoap3")
+    variants = [("ours", "three", "ours")]
+    if not args.no_baseline:
+        variants += [("numpy", "three", "numpy"), ("reference", "three", "reference")]
+    if not args.no_default_stack:
+        variants.append(("default_stack", "default", "ours"))
+    say("compiling / loading the kernels and warming up")
+    ticks = time_ticks(robot, args.ticks, args.warmup, variants, progress=say)
+    ours = ticks["ours"]
+    result: dict[str, Any] = {
+        "robot": "hoap3",
+        "stack": "feet > CoM + ZMP (damping) > joint limits (paper_stack literal=True)",
+        "reference_motion": "squat 3 cm at 0.25 Hz, kinematic loop, foot forces passed in",
+        "ticks": ours["ticks"],
+        "warmup_ticks": args.warmup,
+        "tick_us_median": ours["tick_us"]["median"],
+        "tick_us_p99": ours["tick_us"]["p99"],
+        "tick_us_max": ours["tick_us"]["max"],
+        "tick_us_mean": ours["tick_us"]["mean"],
+        "stages_us_median": ours["stages_us_median"],
+    }
+    for s, v in ours["stages_us_median"].items():
+        result[f"{s}_us_median"] = v
+    baselines = {}
+    for name in ("numpy", "reference"):
+        if name in ticks:
+            b = ticks[name]
+            baselines[name] = {
+                "tick_us": b["tick_us"],
+                "stages_us_median": b["stages_us_median"],
+                "speedup_median": b["tick_us"]["median"] / ours["tick_us"]["median"],
+                "speedup_p99": b["tick_us"]["p99"] / ours["tick_us"]["p99"],
+            }
+    result["baselines"] = baselines
+    if "default_stack" in ticks:
+        d = ticks["default_stack"]
+        result["default_stack"] = {
+            "tasks": d["tasks"], "tick_us": d["tick_us"], "stages_us_median": d["stages_us_median"],
+        }
+    loops: dict[str, Any] = {}
+    if args.sim_seconds > 0:
+        for stack in ("three", "default"):
+            for kind in ("stand", "squat"):
+                say(f"closed loop: {kind}, {stack} stack")
+                loops[f"{kind}_{stack}"] = closed_loop(robot, kind, args.sim_seconds, stack)
+    result["closed_loop"] = loops
+    result["closed_loop_note"] = ("lean loop: simulated sensors -> step -> command -> MuJoCo "
+                                  "step; no logging, figures or safety supervisor")
+    result["machine"] = machine()
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(format_report(result))
+    return 0
+
+
+def format_report(r: dict[str, Any]) -> str:
+    """The human-readable table of a ``run`` result."""
+    m = r["machine"]
+    lines = [
+        f"wbc bench: HOAP-3, {r['stack']}",
+        f"  {r['reference_motion']}; {r['ticks']} ticks per variant after {r['warmup_ticks']} "
+        f"warm-up, variants interleaved in blocks of {_BLOCK}",
+        f"  machine: {m['cpu']}, {m['cores']} cores, load {m.get('load_average_1min', 0):.2f}; "
+        f"Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}, pinocchio "
+        f"{m['pinocchio']}, mujoco {m['mujoco']}",
+        "",
+        f"  {'tick [us]':<44}{'median':>8}{'p99':>8}{'max':>9}{'mean':>8}{'ratio':>8}",
+        f"  {'ours (compiled kernels)':<44}{r['tick_us_median']:>8.1f}{r['tick_us_p99']:>8.1f}"
+        f"{r['tick_us_max']:>9.0f}{r['tick_us_mean']:>8.1f}{1.0:>8.2f}",
+    ]
+    names = {"numpy": "NumPy path (jit=False)",
+             "reference": "NumPy + solve_recursive (n x n projectors)"}
+    for key, b in r["baselines"].items():
+        s = b["tick_us"]
+        lines.append(f"  {names[key]:<44}{s['median']:>8.1f}{s['p99']:>8.1f}{s['max']:>9.0f}"
+                     f"{s['mean']:>8.1f}{b['speedup_median']:>7.2f}x")
+    st = r["stages_us_median"]
+    lines += ["", "  stages of ours [us, median]: " + ", ".join(f"{k} {v:.1f}" for k, v in st.items())]
+    for key, b in r["baselines"].items():
+        lines.append(f"  stages of {key:<9} [us, median]: "
+                     + ", ".join(f"{k} {v:.1f}" for k, v in b["stages_us_median"].items()))
+    if "default_stack" in r:
+        d = r["default_stack"]
+        s = d["tick_us"]
+        lines += ["", f"  default paper_stack ({d['tasks']} tasks, posture, sag compensation): "
+                  f"median {s['median']:.1f} us, p99 {s['p99']:.1f} us; stages "
+                  + ", ".join(f"{k} {v:.1f}" for k, v in d["stages_us_median"].items())]
+    if r["closed_loop"]:
+        lines += ["", f"  closed loop ({r['closed_loop_note']}):"]
+        for key, c in r["closed_loop"].items():
+            kind, stack = key.split("_", 1)
+            label = "three-task" if stack == "three" else "default stack"
+            fell = ", FELL" if c["fell"] else ""
+            lines.append(
+                f"    {kind:<6}{label:<14}{c['real_time_factor']:>6.1f}x real time "
+                f"({c['simulated_s']:.1f} s simulated in {c['wall_s']:.2f} s; controller "
+                f"{c['controller_us_mean']:.0f} us/tick, {100 * c['controller_share']:.0f} % of "
+                f"the wall time{fell})")
+    lines += ["", "  pink / mink side by side: python benchmarks/compare.py (pip install -e '.[bench]')"]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m wbc.bench``."""
+    parser = argparse.ArgumentParser(prog="wbc bench", description=__doc__)
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

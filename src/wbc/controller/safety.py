@@ -1,0 +1,486 @@
+"""Safety around the whole-body controller: input plausibility, fall detection, a safe state,
+a watchdog.
+
+`SafetySupervisor(controller)` runs one tick as:
+
+1. **clock**: the time since the previous tick; more than 1.5 periods is a ``tick_late``
+   fault (a missed or late tick, jitter). The controller then integrates over the real
+   elapsed time (``TickContext.dt``: the ZMP integral, the reference feedforward) while the
+   command stays rate-limited per tick.
+2. **command latency** (when the robot reads back the reference its servos hold):
+   `wbc.sensing.plausibility.LatencyMonitor`, ``control_delay``.
+3. **encoders**: `EncoderPlausibility` (non-finite readings, spikes beyond the joint speed
+   limits, noise → low-pass).
+4. **force sensors**: `ForcePlausibility` (invalid, stuck, zero while loaded, dead foot, totals
+   inconsistent with the robot's weight, swapped feet) → the implausible feet's ZMP term is
+   dropped.
+5. the controller's own tick on the checked inputs; a non-finite command (never seen) holds
+   the previous one.
+6. **fall detection** (`FallDetector`): the torso tilt from the IMU (accelerometer and gyro,
+   complementary filter), and the CoM projected along gravity onto the sole plane against the
+   support polygon of the soles. A fall puts the supervisor in its **safe state**: the task
+   controller stops and ``q_ref`` is held at the last command sent, for good (the servos
+   stiffly hold the posture; a position-servoed robot has no "limp" mode, and holding is what
+   keeps the joint limits and speeds trivially satisfied). `safe_state` says when and why.
+7. **watchdog**: the wall time of the whole tick against its budget (the control period);
+   every overrun is counted (`Watchdog`), never acted on.
+
+Every detected fault is a `FaultEvent` in ``faults`` (a `FaultLog`): time, kind, source,
+detail and the fallback taken.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from wbc.controller.controller import WholeBodyController
+from wbc.exceptions import SafetyConfigError
+from wbc.model.robot import SIDES
+from wbc.sensing.plausibility import (
+    EncoderPlausibility,
+    FaultLog,
+    ForcePlausibility,
+    LatencyMonitor,
+)
+from wbc.sim.interface import RobotState
+
+__all__ = ["FallDetector", "SafetySupervisor", "Watchdog", "support_polygon"]
+
+GRAVITY = 9.81
+SAFE_STATE_ACTION = "controller stopped; q_ref held at the last command"
+
+
+class RegulatorGate:
+    """Wraps a ZMP regulator so that its injection can be faded out and back in.
+
+    The inner regulator keeps running (its filters stay current); its output is scaled by
+    ``scale``, which moves toward ``target`` (0 or 1) at ``1 / ramp`` per second. Attribute
+    access falls through to the inner regulator.
+    """
+
+    def __init__(self, inner: Any, ramp: float = 0.3):
+        self.inner = inner
+        self.ramp = float(ramp)
+        self.scale = 1.0
+        self.target = 1.0
+        self.output = np.zeros(2)
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self.output[:] = 0.0
+
+    def update(self, zmp: Any, com: np.ndarray, dt: float) -> np.ndarray:
+        out = self.inner.update(zmp, com, dt)
+        if self.scale != self.target:
+            step = dt / self.ramp if self.ramp > 0 else 1.0
+            self.scale = min(self.target, self.scale + step) if self.target > self.scale else max(
+                self.target, self.scale - step)
+        np.multiply(out, self.scale, out=self.output)
+        return self.output
+
+    def __getattr__(self, name: str) -> Any:
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+
+#: faults during which the ZMP regulator is faded out: its CoM-velocity damping differentiates
+#: the encoders (noise goes straight into the command) and a command delay turns the damping
+#: into a limit cycle (simulation: ZMP error RMS 23 mm with a 3-tick delay, 8 mm without
+#: regulator, 1.6 mm normally)
+REGULATOR_OFF_FAULTS = ("encoder_noise", "control_delay")
+
+
+class Watchdog:
+    """Counts the ticks that took longer than ``budget`` [s]; keeps the first ``keep`` times."""
+
+    def __init__(self, budget: float = 0.001, keep: int = 100):
+        if not (isinstance(budget, int | float) and math.isfinite(budget) and budget > 0):
+            raise SafetyConfigError(f"watchdog budget must be > 0 s, got {budget!r}")
+        self.budget = float(budget)
+        self.keep = int(keep)
+        self.overruns = 0
+        self.ticks = 0
+        self.worst = 0.0
+        self.times: list[float] = []
+
+    def note(self, t: float, seconds: float) -> bool:
+        """Record one tick of ``seconds`` [s] at time ``t``; True when it overran."""
+        self.ticks += 1
+        if seconds > self.worst:
+            self.worst = seconds
+        if seconds > self.budget:
+            self.overruns += 1
+            if len(self.times) < self.keep:
+                self.times.append(round(float(t), 6))
+            return True
+        return False
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "budget_us": self.budget * 1e6,
+            "overruns": self.overruns,
+            "ticks": self.ticks,
+            "worst_us": self.worst * 1e6,
+            "first_overruns_s": list(self.times),
+        }
+
+
+def support_polygon(points: np.ndarray) -> np.ndarray:
+    """Convex hull (counter-clockwise, (m, 2)) of 2-D points (monotone chain)."""
+    pts = sorted({(float(x), float(y)) for x, y in np.asarray(points, dtype=float)[:, :2]})
+    if len(pts) <= 2:
+        return np.array(pts)
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list[tuple[float, float]] = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    upper: list[tuple[float, float]] = []
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def _outside(hull: np.ndarray, x: float, y: float) -> float:
+    """How far (x, y) lies outside a CCW convex polygon [m] (≤ 0 inside; the largest
+    half-plane distance, a lower bound of the Euclidean distance outside)."""
+    worst = -math.inf
+    m = len(hull)
+    for i in range(m):
+        ax, ay = hull[i]
+        bx, by = hull[(i + 1) % m]
+        ex, ey = bx - ax, by - ay
+        norm = math.hypot(ex, ey)
+        if norm == 0:
+            continue
+        d = ((x - ax) * ey - (y - ay) * ex) / norm  # > 0 to the right of a CCW edge: outside
+        worst = max(worst, d)
+    return worst
+
+
+class FallDetector:
+    """Detects a fall from the IMU and the kinematics of the measured posture.
+
+    The "up" direction in the IMU frame is tracked by a complementary filter: the gyro rotates
+    it every tick, the accelerometer (specific force, +g upward at rest) pulls it back with time
+    constant ``tau`` [s] when its norm is within 30 % of g. Fallen: the torso tilt (IMU z from
+    up) above ``max_tilt`` [rad], or the CoM, projected along up onto the sole plane, more than
+    ``com_margin`` [m] outside the support polygon of the soles on the floor, either for
+    ``confirm`` [s]. Which soles are on the floor comes from the kinematics and the IMU alone
+    (the soles whose lowest corner along gravity is within 2 cm of the lowest), never from the
+    force sensors, which may be the faulty part.
+    """
+
+    def __init__(
+        self,
+        robot,
+        dt: float = 0.001,
+        *,
+        max_tilt: float = 0.5,
+        com_margin: float = 0.02,
+        confirm: float = 0.02,
+        tau: float = 1.0,
+    ):
+        for name, v in (("max_tilt", max_tilt), ("com_margin", com_margin), ("confirm", confirm),
+                        ("tau", tau), ("dt", dt)):
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise SafetyConfigError(f"fall detector {name} must be finite and >= 0, got {v!r}")
+        self.robot = robot
+        self.dt = float(dt)
+        self.max_tilt = float(max_tilt)
+        self.com_margin = float(com_margin)
+        self.contact_tol = 0.02
+        self.confirm_ticks = max(1, round(confirm / self.dt))
+        self.k = min(1.0, self.dt / tau) if tau > 0 else 1.0
+        length, width = robot.sole_size
+        self._corners = np.array(
+            [[0.5 * length, 0.5 * width], [0.5 * length, -0.5 * width],
+             [-0.5 * length, -0.5 * width], [-0.5 * length, 0.5 * width]]
+        )
+        self._imu = robot.imu_frame
+        self.reset()
+
+    def reset(self, accel: np.ndarray | None = None) -> None:
+        """Start with up = the accelerometer direction (or IMU z)."""
+        self.up = [0.0, 0.0, 1.0]
+        if accel is not None:
+            a = [float(v) for v in accel]
+            n = math.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
+            if math.isfinite(n) and n > 0.5 * GRAVITY:
+                self.up = [a[0] / n, a[1] / n, a[2] / n]
+        self.tilt = math.acos(max(-1.0, min(1.0, self.up[2])))
+        self.com_outside = -math.inf
+        self._count = 0
+        self._tick = 0
+        self._hull: dict[tuple[bool, bool], np.ndarray] = {}
+        self._hull_age = 0
+        self.reason: str | None = None
+
+    #: the tilt and support checks run every this many ticks (the IMU filter every tick)
+    EVERY = 5
+
+    def _update_up(self, gyro: np.ndarray | None, accel: np.ndarray | None) -> None:
+        u0, u1, u2 = self.up
+        if gyro is not None:
+            w0, w1, w2 = (float(v) for v in gyro)
+            if math.isfinite(w0 + w1 + w2):
+                h = self.dt  # d(up)/dt = -ω × up (a world vector seen from the rotating IMU)
+                u0, u1, u2 = (u0 - h * (w1 * u2 - w2 * u1), u1 - h * (w2 * u0 - w0 * u2),
+                              u2 - h * (w0 * u1 - w1 * u0))
+        if accel is not None:
+            a0, a1, a2 = (float(v) for v in accel)
+            n = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+            if math.isfinite(n) and 0.7 * GRAVITY < n < 1.3 * GRAVITY:
+                k = self.k / n
+                u0 += k * a0 - self.k * u0
+                u1 += k * a1 - self.k * u1
+                u2 += k * a2 - self.k * u2
+        n = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+        if math.isfinite(n) and n > 0:
+            self.up = [u0 / n, u1 / n, u2 / n]
+
+    def _feet_down(self, kin, up: np.ndarray) -> tuple[bool, bool]:
+        """Which soles are on the floor, from the kinematics and the IMU alone: the ones whose
+        lowest corner (along gravity) is within ``contact_tol`` of the lowest corner of both."""
+        lows = []
+        for side in SIDES:
+            R, p = kin.sole_pose(side)
+            heights = (self._corners @ R[:, :2].T + p) @ up  # the corners along gravity
+            lows.append(float(heights.min()))
+        low = min(lows)
+        return (lows[0] - low < self.contact_tol, lows[1] - low < self.contact_tol)
+
+    def _support(self, kin, loaded: tuple[bool, bool]) -> np.ndarray:
+        if not any(loaded):
+            loaded = (True, True)
+        hull = self._hull.get(loaded)
+        if hull is None or self._hull_age >= 100:
+            if self._hull_age >= 100:
+                self._hull.clear()
+                self._hull_age = 0
+            pts = []
+            for side, use in zip(SIDES, loaded, strict=True):
+                if use:
+                    R, p = kin.sole_pose(side)
+                    pts.append(self._corners @ R[:2, :2].T + p[:2])
+            hull = support_polygon(np.vstack(pts))
+            self._hull[loaded] = hull
+        return hull
+
+    def update(
+        self,
+        kin,
+        gyro: np.ndarray | None,
+        accel: np.ndarray | None,
+        loaded: Any = None,
+    ) -> str | None:
+        """One tick (after the controller's kinematics update); the fall reason or None.
+
+        loaded: which soles carry load, ``(left, right)`` or a callable returning it (called
+        only on the ticks that check the support polygon); None: both."""
+        self._update_up(gyro, accel)
+        self._tick += 1
+        if self._tick % self.EVERY:
+            return None
+        self._hull_age += self.EVERY
+        up = self.up
+        self.tilt = math.acos(max(-1.0, min(1.0, up[2])))
+        reason = None
+        if self.tilt > self.max_tilt:
+            reason = f"torso tilt {self.tilt:.2f} rad > {self.max_tilt:.2f} rad (IMU)"
+        elif self._imu is not None:
+            R_imu = kin.frame_pose(self._imu)[0]
+            g = R_imu @ np.array(up)  # up in the reference sole frame
+            c = kin.com()
+            if g[2] > 0.2:
+                s = c[2] / g[2]
+                x, y = c[0] - s * g[0], c[1] - s * g[1]
+                if loaded is None:
+                    feet = self._feet_down(kin, g)
+                else:
+                    feet = tuple(loaded() if callable(loaded) else loaded)
+                self.com_outside = _outside(self._support(kin, feet), x, y)
+                if self.com_outside > self.com_margin:
+                    reason = (f"CoM {100 * self.com_outside:.1f} cm outside the support polygon "
+                              "(projected along gravity)")
+            else:
+                reason = "the sole plane is more than 78 deg from horizontal"
+        self._count = self._count + self.EVERY if reason else 0
+        if self._count >= self.confirm_ticks:
+            self.reason = reason
+            return reason
+        return None
+
+
+class SafetySupervisor:
+    """The controller with its inputs checked, a fall detector, a safe state and a watchdog.
+
+    controller: a `WholeBodyController`; weight [N]: the robot's weight for the force checks
+    (default: model mass × 9.81); budget [s]: the watchdog's tick budget (default: the control
+    period); force/encoder/fall: keyword options of `ForcePlausibility`, `EncoderPlausibility`,
+    `FallDetector`; checks: False turns every plausibility check off (the controller gets the
+    raw readings; fall detection and the watchdog stay).
+    """
+
+    def __init__(
+        self,
+        controller: WholeBodyController,
+        *,
+        weight: float | None = None,
+        budget: float | None = None,
+        force: Mapping[str, Any] | None = None,
+        encoder: Mapping[str, Any] | None = None,
+        fall: Mapping[str, Any] | None = None,
+        latency: Mapping[str, Any] | None = None,
+        checks: bool = True,
+    ):
+        self.controller = controller
+        robot = controller.robot
+        self.robot = robot
+        self.dt = controller.dt
+        self.checks = bool(checks)
+        self.faults = FaultLog()
+        w = robot.total_mass * GRAVITY if weight is None else weight
+        k = (len(robot.feet["left"].sensor_xy), len(robot.feet["right"].sensor_xy))
+        self.forces = ForcePlausibility(w, *k, dt=self.dt, log=self.faults, **dict(force or {}))
+        self.encoders = EncoderPlausibility(robot.velocity_limit, self.dt, robot.joint_names,
+                                            log=self.faults, **dict(encoder or {}))
+        self.latency = LatencyMonitor(robot.n, log=self.faults, **dict(latency or {}))
+        self.fall = FallDetector(robot, self.dt, **dict(fall or {}))
+        self.watchdog = Watchdog(self.dt if budget is None else budget)
+        self.gate: RegulatorGate | None = None
+        for task in controller.tasks:
+            regulator = getattr(task, "regulator", None)
+            if regulator is not None and not isinstance(regulator, RegulatorGate):
+                self.gate = RegulatorGate(regulator)
+                task.regulator = self.gate
+                break
+        self.q_ref = robot.posture()
+        self.safe_state: dict[str, Any] | None = None
+        self.t_prev: float | None = None
+        self.elapsed = self.dt
+        self.late_ticks = 0
+        self._on_time = 0
+        self.last_tick_s = 0.0
+        self.last_controller_s = 0.0
+
+    # ------------------------------------------------------------------------------------
+    def reset(self, state: RobotState, t: float | None = None, **controller_reset: Any) -> None:
+        """Start from a trusted reading; the controller is reset too (``controller_reset``:
+        further keyword arguments of `WholeBodyController.reset`, e.g. ``q_command``)."""
+        t = state.t if t is None else t
+        self.controller.reset(state.q, t=t, **controller_reset)
+        self.q_ref[:] = self.controller.q_ref
+        self.encoders.reset(state.q)
+        self.forces.reset()
+        self.fall.reset(state.accel)
+        self.safe_state = None
+        self.t_prev = float(t)
+        self.late_ticks = 0
+
+    @property
+    def in_safe_state(self) -> bool:
+        return self.safe_state is not None
+
+    def _alpha_kin(self) -> float | None:
+        kin = self.controller.kin
+        try:
+            c = kin.com()
+            pl = kin.sole_pose("left")[1]
+            pr = kin.sole_pose("right")[1]
+        except Exception:  # kinematics not updated yet
+            return None
+        dx, dy = pl[0] - pr[0], pl[1] - pr[1]
+        n2 = dx * dx + dy * dy
+        if n2 <= 0:
+            return None
+        s = ((c[0] - pr[0]) * dx + (c[1] - pr[1]) * dy) / n2
+        return min(1.0, max(0.0, float(s)))
+
+    def step(self, state: RobotState, t: float | None = None, echo: np.ndarray | None = None) -> np.ndarray:
+        """One safe tick from a sensor reading; returns ``q_ref`` (an internal buffer).
+
+        t [s]: the tick's time (default ``state.t``); echo: the reference the servos hold now,
+        if the robot reads it back (``MujocoRobot.q_ref``).
+        """
+        c0 = time.perf_counter()
+        t = state.t if t is None else float(t)
+        if self.t_prev is None:
+            self.reset(state, t)
+        log = self.faults
+        # 1. the clock
+        elapsed = t - self.t_prev
+        self.elapsed = elapsed
+        self.t_prev = t
+        if elapsed > 1.5 * self.dt:
+            self.late_ticks += 1
+            self._on_time = 0
+            log.report(t, "tick_late", "clock",
+                       f"tick {1000 * elapsed:.1f} ms after the previous one "
+                       f"({round(elapsed / self.dt) - 1} periods missed)",
+                       "the controller integrates over the real elapsed time; the command "
+                       "stays rate-limited per tick")
+        else:
+            self._on_time += 1
+            if self._on_time == 1000:
+                log.clear(t, "tick_late", "clock")
+        if self.safe_state is not None:
+            self._finish(t, c0)
+            return self.q_ref
+        # 2.-4. inputs
+        q, forces = state.q, state.forces
+        if self.checks:
+            if echo is not None:
+                self.latency.update(t, echo)
+            q = self.encoders.update(t, q)
+            forces = self.forces.update(t, forces, self._alpha_kin(), upright=self.fall.tilt < 0.3)
+        if self.gate is not None:
+            off = any(kind in REGULATOR_OFF_FAULTS for kind, _ in log.active)
+            self.gate.target = 0.0 if off else 1.0
+        # 5. the controller
+        c1 = time.perf_counter()
+        q_ref = self.controller.step(t, q, forces)
+        self.last_controller_s = time.perf_counter() - c1
+        if math.isfinite(q_ref.sum()):
+            self.q_ref[:] = q_ref
+        else:
+            log.report(t, "command_nonfinite", "controller", "the controller produced NaN/inf",
+                       "previous command held")
+        for code in self.controller.info.faults:
+            log.report(t, code, "controller", "reported by WholeBodyController.step",
+                       "previous command held" if code.startswith("encoder") else "Δq = 0")
+        # 6. falls
+        reason = self.fall.update(self.controller.kin, state.gyro, state.accel)
+        if reason is not None:
+            self.safe_state = {"time_s": round(t, 6), "reason": reason, "action": SAFE_STATE_ACTION}
+            log.report(t, "fall_detected", "robot", reason, SAFE_STATE_ACTION)
+        if self.checks:
+            self.latency.sent(self.q_ref)
+        self._finish(t, c0)
+        return self.q_ref
+
+    def _finish(self, t: float, c0: float) -> None:
+        self.last_tick_s = time.perf_counter() - c0
+        self.watchdog.note(t, self.last_tick_s)
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready: faults, safe state, watchdog."""
+        return {
+            "faults": self.faults.to_list(),
+            "faults_dropped": self.faults.dropped,
+            "safe_state": self.safe_state,
+            "late_ticks": self.late_ticks,
+            "watchdog": self.watchdog.summary(),
+        }

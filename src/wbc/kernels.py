@@ -1,0 +1,871 @@
+"""Compiled kernels of the 1 kHz tick (numba), and the switch between them and plain NumPy.
+
+In Python a control tick costs what its *calls* cost: each NumPy or Pinocchio call is about a
+microsecond of overhead, whatever the (tiny) arithmetic of a 6 × 28 Jacobian. These kernels
+fuse the small linear algebra of one tick into a handful of calls: the reference-sole
+kinematics (CoM and frame Jacobians from Pinocchio's joint Jacobians), the task errors (with a
+port of Pinocchio's robust SO(3) log), one level of Siciliano's recursion (Gram matrix,
+Jacobi eigen-decomposition, per-singular-value damping, the projected Jacobian and Δq update)
+and the joint-range / speed limits.
+
+Why numba: it compiles these loops to machine code from the Python source, ships wheels for
+every platform Pinocchio and MuJoCo ship for, and caches the compiled code on disk
+(``cache=True``), so only the very first run on a machine pays the compile (a few seconds).
+A C extension would need a compiler in every install; Cython the same; JAX and PyTorch are
+far heavier and their per-call dispatch costs more than the arithmetic saved.
+
+The plain NumPy implementation stays, as the reference and as the fallback: every user of
+these kernels (``Kinematics``, ``RecursiveSolver``, the tasks, ``WholeBodyController``) takes
+``jit=False`` to use it, and ``ENABLED`` is False when numba is missing or the environment
+variable ``WBC_NO_JIT`` is set (to anything but ``0``/empty). The kernels return a status
+instead of raising; on anything unusual (NaN, inf, values so extreme that the NumPy path
+rescales them) the caller redoes the step with the NumPy path, which raises the documented
+errors. So the two paths agree to rounding (tests check 1e-10) and fail the same way.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import numpy as np
+
+try:  # numba is a runtime dependency, but the package stays usable without it
+    import numba
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - exercised only where numba is absent
+    numba = None
+    HAVE_NUMBA = False
+
+ENABLED: bool = HAVE_NUMBA and os.environ.get("WBC_NO_JIT", "") in ("", "0")
+"""True when the compiled kernels are used by default."""
+
+__all__ = ["ENABLED", "HAVE_NUMBA", "disabled", "resolve"]
+
+
+def resolve(jit: bool | None) -> bool:
+    """The effective switch for a ``jit`` argument: None = the default (``ENABLED``)."""
+    if jit is None:
+        return ENABLED
+    return bool(jit) and HAVE_NUMBA
+
+
+@contextmanager
+def disabled() -> Iterator[None]:
+    """Within this block ``ENABLED`` is False: objects built here default to the NumPy path,
+    and the small helpers that read ``ENABLED`` at each call (the ZMP estimator, filters and
+    regulator) use theirs. For reference runs and benchmarks."""
+    global ENABLED
+    saved = ENABLED
+    ENABLED = False
+    try:
+        yield
+    finally:
+        ENABLED = saved
+
+
+def _njit(fn):
+    if not HAVE_NUMBA:
+        return fn
+    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+
+
+# ----- SO(3) -----------------------------------------------------------------------------------
+
+_EPS = float(np.finfo(float).eps)
+_PREC2 = _EPS ** (1.0 / 3.0)  # Pinocchio's TaylorSeriesExpansion<double>::precision<2>()
+
+
+@_njit
+def _theta_axis(i0, val, R, axis):
+    """Pinocchio's ``internal::compute_theta_axis`` (the θ ≈ π branch of log3)."""
+    i1 = (i0 + 1) % 3
+    i2 = (i0 + 2) % 3
+    sign = 1.0 if R[i2, i1] >= R[i1, i2] else -1.0
+    s = math.sqrt(val + _EPS + _EPS * _EPS) * sign
+    axis[i0] = s / 2.0
+    axis[i1] = 1.0 / (2.0 * s) * (R[i1, i0] + R[i0, i1])
+    axis[i2] = 1.0 / (2.0 * s) * (R[i2, i0] + R[i0, i2])
+    w = 1.0 / (2.0 * s) * (R[i2, i1] - R[i1, i2])
+    norm = math.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
+    angle = 2.0 * math.atan2(norm, w)
+    axis[0] /= norm
+    axis[1] /= norm
+    axis[2] /= norm
+    return angle
+
+
+@_njit
+def log3(R, out):
+    """``out = log(R)^∨`` (3,): a port of Pinocchio's ``log3`` (renormalised R, Taylor series
+    near θ = 0, the axis from the symmetric part near θ = π)."""
+    Rn = np.empty((3, 3))
+    # renormalize_rotation_matrix: columns 0, 1 normalised, 2 = 0 × 1, 0 = 1 × 2
+    n0 = math.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2 + R[2, 0] ** 2)
+    n1 = math.sqrt(R[0, 1] ** 2 + R[1, 1] ** 2 + R[2, 1] ** 2)
+    for i in range(3):
+        Rn[i, 0] = R[i, 0] / n0
+        Rn[i, 1] = R[i, 1] / n1
+    Rn[0, 2] = Rn[1, 0] * Rn[2, 1] - Rn[2, 0] * Rn[1, 1]
+    Rn[1, 2] = Rn[2, 0] * Rn[0, 1] - Rn[0, 0] * Rn[2, 1]
+    Rn[2, 2] = Rn[0, 0] * Rn[1, 1] - Rn[1, 0] * Rn[0, 1]
+    Rn[0, 0] = Rn[1, 1] * Rn[2, 2] - Rn[2, 1] * Rn[1, 2]
+    Rn[1, 0] = Rn[2, 1] * Rn[0, 2] - Rn[0, 1] * Rn[2, 2]
+    Rn[2, 0] = Rn[0, 1] * Rn[1, 2] - Rn[1, 1] * Rn[0, 2]
+    tr = Rn[0, 0] + Rn[1, 1] + Rn[2, 2]
+    cos_value = (tr - 1.0) / 2.0
+    prec = _PREC2
+    if cos_value >= -1.0 + prec:
+        acos_expansion = math.sqrt(2.0 * (1.0 - cos_value) + _EPS * _EPS)
+        if tr <= 3.0 - prec:
+            theta = math.acos(cos_value)  # tr ≥ -1 + prec holds here
+        else:
+            theta = acos_expansion
+        a0 = 0.5 * (Rn[2, 1] - Rn[1, 2])
+        a1 = 0.5 * (Rn[0, 2] - Rn[2, 0])
+        a2 = 0.5 * (Rn[1, 0] - Rn[0, 1])
+        if theta >= prec:
+            t = theta / math.sin(theta)
+        else:
+            n2 = a0 * a0 + a1 * a1 + a2 * a2
+            t = 1.0 + n2 / 6.0 + n2 * n2 * 3.0 / 40.0
+        out[0] = t * a0
+        out[1] = t * a1
+        out[2] = t * a2
+        return
+    v0 = 2.0 * Rn[0, 0] - tr + 1.0
+    v1 = 2.0 * Rn[1, 1] - tr + 1.0
+    v2 = 2.0 * Rn[2, 2] - tr + 1.0
+    axis = np.empty(3)
+    if v0 >= v1:
+        if v0 >= v2:
+            theta = _theta_axis(0, v0, Rn, axis)
+        else:
+            theta = _theta_axis(2, v2, Rn, axis)
+    elif v1 >= v2:
+        theta = _theta_axis(1, v1, Rn, axis)
+    else:
+        theta = _theta_axis(2, v2, Rn, axis)
+    out[0] = theta * axis[0]
+    out[1] = theta * axis[1]
+    out[2] = theta * axis[2]
+
+
+@_njit
+def orientation_error(R, Rd, out):
+    """``out = R log(Rᵀ R_d)^∨``, like ``wbc.model.so3.orientation_error``."""
+    M = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            M[i, j] = R[0, i] * Rd[0, j] + R[1, i] * Rd[1, j] + R[2, i] * Rd[2, j]
+    w = np.empty(3)
+    log3(M, w)
+    for i in range(3):
+        out[i] = R[i, 0] * w[0] + R[i, 1] * w[1] + R[i, 2] * w[2]
+
+
+@_njit
+def pose_task(R, p, Rd, pd, gain, velocity, dt, rows0, rows1, error, e):
+    """A pose task's error and solver input.
+
+    ``full = [p_d − p; R log(Rᵀ R_d)]``, ``error = full[rows0:rows1]`` and
+    ``e = gain · error + velocity · dt``.
+    """
+    full = np.empty(6)
+    for i in range(3):
+        full[i] = pd[i] - p[i]
+    if rows1 > 3:
+        orientation_error(R, Rd, full[3:])
+    for i in range(rows1 - rows0):
+        error[i] = full[rows0 + i]
+        e[i] = gain[i] * error[i]
+        e[i] += velocity[i] * dt
+
+
+# ----- kinematics in the reference sole frame --------------------------------------------------
+
+
+@_njit
+def reference_com(Jall, Jcom_w, com_w, R_ref, p_ref, mask_ref, com, Jcom):
+    """CoM and its Jacobian relative to the reference sole, in its axes.
+
+    ``Jall`` (6, nv): Pinocchio's joint Jacobians (``data.J``, world frame: rows 0-2 the
+    velocity of the point at the world origin, 3-5 the angular velocity); ``mask_ref`` (n,):
+    1 for the joint columns that move the reference sole. Per joint column c (after the 6
+    base columns) ``J_com,L = R_Lᵀ (J_com − m_L (v + ω × c))``: the base drops out.
+    """
+    n = Jcom.shape[1]
+    d0 = com_w[0] - p_ref[0]
+    d1 = com_w[1] - p_ref[1]
+    d2 = com_w[2] - p_ref[2]
+    for i in range(3):
+        com[i] = R_ref[0, i] * d0 + R_ref[1, i] * d1 + R_ref[2, i] * d2
+    c0, c1, c2 = com_w[0], com_w[1], com_w[2]
+    for j in range(n):
+        c = j + 6
+        x0, x1, x2 = Jcom_w[0, c], Jcom_w[1, c], Jcom_w[2, c]
+        m = mask_ref[j]
+        if m != 0.0:
+            w0, w1, w2 = Jall[3, c], Jall[4, c], Jall[5, c]
+            x0 -= Jall[0, c] + (w1 * c2 - w2 * c1)
+            x1 -= Jall[1, c] + (w2 * c0 - w0 * c2)
+            x2 -= Jall[2, c] + (w0 * c1 - w1 * c0)
+        for i in range(3):
+            Jcom[i, j] = R_ref[0, i] * x0 + R_ref[1, i] * x1 + R_ref[2, i] * x2
+
+
+@_njit
+def reference_frame(Jall, mask_f, mask_ref, R_f, p_f, R_ref, p_ref, R, p, J):
+    """Pose ``(R, p)`` and Jacobian ``J`` (6, n) of a frame relative to the reference sole.
+
+    ``R = R_Lᵀ R_F``, ``p = R_Lᵀ (p_F − p_L)``; per joint column
+    ``J = R_Lᵀ (m_F − m_L) [v + ω × p_F; ω]`` (the columns shared by both chains cancel).
+    """
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = R_ref[0, i] * R_f[0, j] + R_ref[1, i] * R_f[1, j] + R_ref[2, i] * R_f[2, j]
+    d0 = p_f[0] - p_ref[0]
+    d1 = p_f[1] - p_ref[1]
+    d2 = p_f[2] - p_ref[2]
+    for i in range(3):
+        p[i] = R_ref[0, i] * d0 + R_ref[1, i] * d1 + R_ref[2, i] * d2
+    x0, x1, x2 = p_f[0], p_f[1], p_f[2]
+    n = J.shape[1]
+    for j in range(n):
+        c = j + 6
+        m = mask_f[j] - mask_ref[j]
+        if m == 0.0:
+            for i in range(6):
+                J[i, j] = 0.0
+            continue
+        w0, w1, w2 = Jall[3, c], Jall[4, c], Jall[5, c]
+        v0 = m * (Jall[0, c] + (w1 * x2 - w2 * x1))
+        v1 = m * (Jall[1, c] + (w2 * x0 - w0 * x2))
+        v2 = m * (Jall[2, c] + (w0 * x1 - w1 * x0))
+        w0 *= m
+        w1 *= m
+        w2 *= m
+        for i in range(3):
+            J[i, j] = R_ref[0, i] * v0 + R_ref[1, i] * v1 + R_ref[2, i] * v2
+            J[3 + i, j] = R_ref[0, i] * w0 + R_ref[1, i] * w1 + R_ref[2, i] * w2
+
+
+@_njit
+def reference_update(Jall, Jcom_w, com_w, R_l, p_l, R_r, p_r, masks, ref, buf):
+    """CoM and both soles relative to the reference sole (``ref``: 0 left, 1 right), in one
+    call, into ``buf``: [CoM (3), J_com (3n), then per sole R (9), p (3), J (6n)]."""
+    n = masks.shape[1]
+    R_ref = R_l if ref == 0 else R_r
+    p_ref = p_l if ref == 0 else p_r
+    mask_ref = masks[ref]
+    reference_com(Jall, Jcom_w, com_w, R_ref, p_ref, mask_ref, buf[0:3],
+                  buf[3 : 3 + 3 * n].reshape((3, n)))
+    o = 3 + 3 * n
+    for side in range(2):
+        R_f = R_l if side == 0 else R_r
+        p_f = p_l if side == 0 else p_r
+        R = buf[o : o + 9].reshape((3, 3))
+        p = buf[o + 9 : o + 12]
+        J = buf[o + 12 : o + 12 + 6 * n].reshape((6, n))
+        reference_frame(Jall, masks[side], mask_ref, R_f, p_f, R_ref, p_ref, R, p, J)
+        o += 12 + 6 * n
+
+
+@_njit
+def copy_q(q, q_out, q_full):
+    """``q_out[:] = q`` and ``q_full[7:] = q``."""
+    for i in range(q.shape[0]):
+        q_out[i] = q[i]
+        q_full[7 + i] = q[i]
+
+
+# ----- the solver ------------------------------------------------------------------------------
+
+_SV_RTOL2 = 1e-20  # (1e-10)²: pseudoinverse._SV_RTOL squared
+_PROJ_RTOL = 1e-10  # recursive._PROJ_RTOL
+_SAFE_LO = 1e-100
+_SAFE_HI = 1e100
+
+
+@_njit
+def _jacobi_eigenvectors(A, V):
+    """Eigenvectors (columns of V) of the small symmetric matrix A (destroyed): cyclic Jacobi.
+
+    Each rotation zeroes its pivot exactly (and updates only the rows/columns p, q it
+    touches); pivots below 1e-18 of the matrix norm are left alone and the sweeps stop when
+    one rotates nothing (convergence is quadratic: a handful of sweeps for m ≤ 6). Backward
+    stable, like LAPACK's eigh. Returns the number of sweeps.
+    """
+    m = A.shape[0]
+    norm2 = 0.0
+    for i in range(m):
+        for j in range(m):
+            V[i, j] = 1.0 if i == j else 0.0
+            norm2 += A[i, j] * A[i, j]
+    tiny = 1e-36 * norm2
+    sweeps = 0
+    for _sweep in range(100):
+        sweeps += 1
+        rotated = False
+        for p in range(m - 1):
+            for q in range(p + 1, m):
+                apq = A[p, q]
+                if apq * apq <= tiny:
+                    continue
+                rotated = True
+                theta = (A[q, q] - A[p, p]) / (2.0 * apq)
+                t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                if theta < 0.0:
+                    t = -t
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                A[p, p] -= t * apq
+                A[q, q] += t * apq
+                A[p, q] = 0.0
+                A[q, p] = 0.0
+                for k in range(m):
+                    if k != p and k != q:
+                        akp = A[k, p]
+                        akq = A[k, q]
+                        x = c * akp - s * akq
+                        y = s * akp + c * akq
+                        A[k, p] = x
+                        A[p, k] = x
+                        A[k, q] = y
+                        A[q, k] = y
+                    vkp = V[k, p]
+                    vkq = V[k, q]
+                    V[k, p] = c * vkp - s * vkq
+                    V[k, q] = s * vkp + c * vkq
+        if not rotated:
+            break
+    return sweeps
+
+
+_COND2 = 1e-4
+"""Cholesky path only while σ_min² > 1e-4 trace(G), i.e. κ(J̃) ≲ 100 √m: its error, eps·κ², then
+stays ≈ 1e-11 relative, as accurate as the eigen path needs to be."""
+
+
+@_njit
+def _pinv_t_cholesky(Jt, damping, threshold, tol, Jpt, G, L):
+    """(J̃⁺)ᵀ = G⁻¹ J̃ into Jpt when every singular value of J̃ is certainly outside the damping
+    zone and the rank tolerances (then each weight is exactly 1/σ²) and J̃ is well
+    conditioned; the proof is a Cholesky factorisation of G − c² I, c² = max(ε², tol²,
+    1e-4 trace G). Returns False (nothing written but L) when it does not apply."""
+    m, n = Jt.shape
+    trace = 0.0
+    for i in range(m):
+        trace += G[i, i]
+    cut2 = _COND2 * trace
+    if damping > 0.0 and threshold > 0.0:
+        cut2 = max(cut2, threshold * threshold)
+    cut2 = max(cut2, tol * tol)
+    for shift in (cut2, 0.0):  # factor G − c² I (the test), then G itself
+        for j in range(m):
+            d = G[j, j] - shift
+            for k in range(j):
+                d -= L[j, k] * L[j, k]
+            if not d > 0.0:
+                return False
+            d = math.sqrt(d)
+            L[j, j] = d
+            for i in range(j + 1, m):
+                s = G[i, j]
+                for k in range(j):
+                    s -= L[i, k] * L[j, k]
+                L[i, j] = s / d
+    # L Lᵀ X = J̃, row by row (contiguous inner loops over the n columns)
+    for i in range(m):
+        inv = 1.0 / L[i, i]
+        for k in range(n):
+            Jpt[i, k] = Jt[i, k]
+        for j in range(i):
+            lij = L[i, j]
+            for k in range(n):
+                Jpt[i, k] -= lij * Jpt[j, k]
+        for k in range(n):
+            Jpt[i, k] *= inv
+    for i in range(m - 1, -1, -1):
+        inv = 1.0 / L[i, i]
+        for j in range(i + 1, m):
+            lji = L[j, i]
+            for k in range(n):
+                Jpt[i, k] -= lji * Jpt[j, k]
+        for k in range(n):
+            Jpt[i, k] *= inv
+    return True
+
+
+@_njit
+def _pinv_t(Jt, damping, threshold, tol, Jpt, G, U, W):
+    """(J̃⁺)ᵀ into Jpt (m, n) for a finite, non-extreme J̃ (m, n): ``pseudoinverse._pinv_t``
+    with c = 1 (through Cholesky when no direction is damped, else a Jacobi
+    eigen-decomposition of G = J̃ J̃ᵀ). G, U (m, m) and W (m, n) are scratch."""
+    m, n = Jt.shape
+    for i in range(m):
+        for j in range(i, m):
+            s = 0.0
+            for k in range(n):
+                s += Jt[i, k] * Jt[j, k]
+            G[i, j] = s
+            G[j, i] = s
+    if _pinv_t_cholesky(Jt, damping, threshold, tol, Jpt, G, U):
+        return
+    _jacobi_eigenvectors(G, U)
+    xmax = 0.0
+    for i in range(m):  # W = Uᵀ J̃, row norms² = σ_i²
+        for k in range(n):
+            W[i, k] = 0.0
+        for j in range(m):
+            u = U[j, i]
+            for k in range(n):
+                W[i, k] += u * Jt[j, k]
+        x = 0.0
+        for k in range(n):
+            x += W[i, k] * W[i, k]
+        G[i, 0] = x
+        if x > xmax:
+            xmax = x
+    floor = _SV_RTOL2 * xmax
+    damped = damping > 0.0 and threshold > 0.0
+    lam2 = damping * damping
+    for i in range(m):
+        x = G[i, 0]
+        w = 0.0
+        if x > floor:
+            sig = math.sqrt(x)
+            if sig > tol:
+                den = x
+                if damped and sig < threshold:
+                    r = sig / threshold
+                    den += lam2 * (1.0 - r * r)
+                if den > 0.0:
+                    w = 1.0 / den
+        G[i, 0] = w
+    for j in range(m):  # Jpt = U diag(w) W
+        for k in range(n):
+            Jpt[j, k] = 0.0
+    for i in range(m):
+        w = G[i, 0]
+        if w == 0.0:
+            continue
+        for j in range(m):
+            uw = U[j, i] * w
+            if uw == 0.0:
+                continue
+            for k in range(n):
+                Jpt[j, k] += uw * W[i, k]
+
+
+@_njit
+def solve_level(J, e, r, Jt_all, Jpt_all, dq, damping, threshold, rank_tol, work):
+    """One task level of ``RecursiveSolver`` (rows r..r+m of the stacked buffers).
+
+    J̃ = J − (J [J̃_1⁺ …]) [J̃_1; …], its damped pseudo-inverse, Δq += J̃⁺ (e − J Δq).
+    ``work`` (≥ m·(2m + n + r + 1)) is scratch. Returns 0, or 1 when anything is not finite
+    or so extreme that the NumPy path would rescale (the caller then redoes the solve there).
+    """
+    m, n = J.shape
+    scale = 0.0
+    for i in range(m):
+        for k in range(n):
+            a = abs(J[i, k])
+            if a > scale:
+                scale = a
+        if not math.isfinite(e[i]):
+            return 1
+    if not math.isfinite(scale):
+        return 1
+    Jt = Jt_all[r : r + m]
+    Jpt = Jpt_all[r : r + m]
+    if r > 0:
+        A = work[: m * r].reshape((m, r))  # A = J [J̃⁺ …] (m, r)
+        for i in range(m):
+            for j in range(r):
+                s = 0.0
+                for k in range(n):
+                    s += J[i, k] * Jpt_all[j, k]
+                A[i, j] = s
+        jscale = 0.0
+        for i in range(m):
+            for k in range(n):
+                Jt[i, k] = J[i, k]
+            for j in range(r):
+                a = A[i, j]
+                for k in range(n):
+                    Jt[i, k] -= a * Jt_all[j, k]
+            for k in range(n):
+                a = abs(Jt[i, k])
+                if a > jscale:
+                    jscale = a
+        if not math.isfinite(jscale):
+            return 1
+    else:
+        for i in range(m):
+            for k in range(n):
+                Jt[i, k] = J[i, k]
+        jscale = scale
+    if jscale == 0.0:
+        for i in range(m):
+            for k in range(n):
+                Jpt[i, k] = 0.0
+    else:
+        if not (_SAFE_LO < jscale < _SAFE_HI):
+            return 1
+        tol = max(rank_tol, _PROJ_RTOL * scale)
+        o = m * r
+        G = work[o : o + m * m].reshape((m, m))
+        o += m * m
+        U = work[o : o + m * m].reshape((m, m))
+        o += m * m
+        W = work[o : o + m * n].reshape((m, n))
+        _pinv_t(Jt, damping, threshold, tol, Jpt, G, U, W)
+    res = work[: m]  # e − J Δq (A is no longer needed)
+    for i in range(m):
+        s = 0.0
+        for k in range(n):
+            s += J[i, k] * dq[k]
+        res[i] = e[i] - s
+    for i in range(m):
+        x = res[i]
+        for k in range(n):
+            dq[k] += Jpt[i, k] * x
+    for k in range(n):
+        if not math.isfinite(dq[k]):
+            return 1
+    return 0
+
+
+@_njit
+def solve_identity(e, r, Jt_all, Jpt_all, dq, work):
+    """The joint-space (identity) last level: Δq += P (e − Δq), P v = v − J̃⁺ᵀ-stack (J̃ v)."""
+    n = dq.shape[0]
+    for k in range(n):
+        if not math.isfinite(e[k]):
+            return 1
+    v = work[:n]
+    for k in range(n):
+        v[k] = e[k] - dq[k]
+    if r > 0:
+        y = work[n : n + r]
+        for j in range(r):
+            s = 0.0
+            for k in range(n):
+                s += Jt_all[j, k] * v[k]
+            y[j] = s
+        for j in range(r):
+            x = y[j]
+            for k in range(n):
+                v[k] -= Jpt_all[j, k] * x
+    for k in range(n):
+        dq[k] += v[k]
+        if not math.isfinite(dq[k]):
+            return 1
+    return 0
+
+
+@_njit
+def _state_views(state, rows, n):
+    """(Δq, J̃ stack, J̃⁺ᵀ stack, scratch) views of ``RecursiveSolver``'s packed buffer."""
+    dq = state[:n]
+    Jt = state[n : n + rows * n].reshape((rows, n))
+    Jpt = state[n + rows * n : n + 2 * rows * n].reshape((rows, n))
+    return dq, Jt, Jpt, state[n + 2 * rows * n :]
+
+
+@_njit
+def _finish(r, e_id, has_identity, Jt, Jpt, dq, work):
+    if has_identity:
+        return solve_identity(e_id, r, Jt, Jpt, dq, work)
+    return 0
+
+
+@_njit
+def solve_1(J1, e1, e_id, has_identity, state, rows, damping, threshold, rank_tol):
+    """A stack of one task level (and the identity level if ``has_identity``), Δq from zero
+    into ``state`` (see ``RecursiveSolver``). Returns 0, or 1 as ``solve_level``."""
+    dq, Jt, Jpt, work = _state_views(state, rows, J1.shape[1])
+    dq[:] = 0.0
+    if solve_level(J1, e1, 0, Jt, Jpt, dq, damping, threshold, rank_tol, work):
+        return 1
+    return _finish(J1.shape[0], e_id, has_identity, Jt, Jpt, dq, work)
+
+
+@_njit
+def solve_2(J1, e1, J2, e2, e_id, has_identity, state, rows, damping, threshold, rank_tol):
+    """``solve_1`` for two task levels."""
+    dq, Jt, Jpt, work = _state_views(state, rows, J1.shape[1])
+    dq[:] = 0.0
+    r = 0
+    if solve_level(J1, e1, r, Jt, Jpt, dq, damping, threshold, rank_tol, work):
+        return 1
+    r += J1.shape[0]
+    if solve_level(J2, e2, r, Jt, Jpt, dq, damping, threshold, rank_tol, work):
+        return 1
+    r += J2.shape[0]
+    return _finish(r, e_id, has_identity, Jt, Jpt, dq, work)
+
+
+@_njit
+def solve_3(J1, e1, J2, e2, J3, e3, e_id, has_identity, state, rows, damping, threshold,
+            rank_tol):
+    """``solve_1`` for three task levels."""
+    dq, Jt, Jpt, work = _state_views(state, rows, J1.shape[1])
+    dq[:] = 0.0
+    r = 0
+    if solve_level(J1, e1, r, Jt, Jpt, dq, damping, threshold, rank_tol, work):
+        return 1
+    r += J1.shape[0]
+    if solve_level(J2, e2, r, Jt, Jpt, dq, damping, threshold, rank_tol, work):
+        return 1
+    r += J2.shape[0]
+    if solve_level(J3, e3, r, Jt, Jpt, dq, damping, threshold, rank_tol, work):
+        return 1
+    r += J3.shape[0]
+    return _finish(r, e_id, has_identity, Jt, Jpt, dq, work)
+
+
+@_njit
+def solve_4(J1, e1, J2, e2, J3, e3, J4, e4, e_id, has_identity, state, rows, damping,
+            threshold, rank_tol):
+    """``solve_1`` for four task levels."""
+    dq, Jt, Jpt, work = _state_views(state, rows, J1.shape[1])
+    dq[:] = 0.0
+    r = 0
+    if solve_level(J1, e1, r, Jt, Jpt, dq, damping, threshold, rank_tol, work):
+        return 1
+    r += J1.shape[0]
+    if solve_level(J2, e2, r, Jt, Jpt, dq, damping, threshold, rank_tol, work):
+        return 1
+    r += J2.shape[0]
+    if solve_level(J3, e3, r, Jt, Jpt, dq, damping, threshold, rank_tol, work):
+        return 1
+    r += J3.shape[0]
+    if solve_level(J4, e4, r, Jt, Jpt, dq, damping, threshold, rank_tol, work):
+        return 1
+    r += J4.shape[0]
+    return _finish(r, e_id, has_identity, Jt, Jpt, dq, work)
+
+
+# ----- the command -----------------------------------------------------------------------------
+
+
+@_njit
+def apply_limits(q, dq, lower, upper, q_prev, max_step, q_ref, dq_out):
+    """The command limits of ``WholeBodyController._apply_limits``, in one call.
+
+    ``d = q + Δq − q_prev``; if ``ρ = max |d_i| / step_i > 1`` the whole change is scaled by
+    1/ρ (speed limits, keeping its direction); then ``q_ref = clip(q_prev + d, lower,
+    upper)``. Copies Δq into ``dq_out`` and ``q_ref`` into ``q_prev``. Returns (number of
+    joints clamped to their range, speed scale ≤ 1), or (−1, 1.0) with nothing written when Δq
+    is not finite.
+    """
+    n = q.shape[0]
+    for i in range(n):
+        if not math.isfinite(dq[i]):
+            return -1, 1.0
+    ratio = -math.inf
+    nan = False
+    for i in range(n):
+        dq_out[i] = dq[i]
+        x = q[i] + dq[i]
+        d = x - q_prev[i]
+        q_ref[i] = d
+        r = abs(d) / max_step[i]
+        if r != r:
+            nan = True  # np.max propagates NaN, and NaN > 1 is False: no scaling
+        elif r > ratio:
+            ratio = r
+    scale = 1.0
+    if ratio > 1.0 and not nan:
+        scale = 1.0 / ratio
+        for i in range(n):
+            q_ref[i] /= ratio
+    saturated = 0
+    for i in range(n):
+        x = q_ref[i] + q_prev[i]
+        if x < lower[i] or x > upper[i]:
+            saturated += 1
+        x = min(max(x, lower[i]), upper[i])
+        q_ref[i] = x
+        q_prev[i] = x
+    return saturated, scale
+
+
+@_njit
+def all_finite(x):
+    """True if the 1-D array holds no NaN or inf."""
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+# ----- small task helpers ----------------------------------------------------------------------
+
+
+@_njit
+def sub3(a, b, out):
+    """``out = a − b`` for 3-vectors."""
+    for i in range(3):
+        out[i] = a[i] - b[i]
+
+
+@_njit
+def com_task_input(gain, error, injection, velocity, dt, e):
+    """``e = gain · (error + injection) + velocity · dt`` (the CoM task's solver input)."""
+    for i in range(e.shape[0]):
+        e[i] = gain[i] * (error[i] + injection[i])
+        e[i] += velocity[i] * dt
+
+
+@_njit
+def copy_finite(a, b, a_out, b_out):
+    """Copy a, b (same length) into a_out, b_out if all finite; False (nothing copied) if not."""
+    for i in range(a.shape[0]):
+        if not (math.isfinite(a[i]) and math.isfinite(b[i])):
+            return False
+    for i in range(a.shape[0]):
+        a_out[i] = a[i]
+        b_out[i] = b[i]
+    return True
+
+
+@_njit
+def joint_limit_error(q, q_med, minus_beta, scale, error):
+    """``error = (q − q_med) · (−β · scale)`` (the joint-limit task)."""
+    for i in range(q.shape[0]):
+        error[i] = (q[i] - q_med[i]) * (minus_beta * scale[i])
+
+
+@_njit
+def posture_error(desired, q, index, gain, error, e):
+    """``error = desired − q[index]``, ``e = gain · error`` (the posture task)."""
+    for i in range(index.shape[0]):
+        error[i] = desired[i] - q[index[i]]
+        e[i] = gain[i] * error[i]
+
+
+# ----- filters and the ZMP regulator -----------------------------------------------------------
+
+
+@_njit
+def lowpass_derivative(x, y, tmp, prev, d, alpha, inv_dt):
+    """One step of ``FilteredDerivative`` (initialised): ``prev = y``,
+    ``y += α (x − y)``, ``d = (y − prev) / dt``."""
+    for i in range(x.shape[0]):
+        prev[i] = y[i]
+        tmp[i] = x[i] - y[i]
+        tmp[i] *= alpha
+        y[i] += tmp[i]
+        d[i] = y[i] - prev[i]
+        d[i] *= inv_dt
+
+
+@_njit
+def damping_integral(velocity, integral, error, valid, dt, tau, ki, kv, ell_max, output):
+    """The tail of ``VelocityDampingIntegral.update``: the leaky integral
+    ``ℓ −= ℓ dt/τ; ℓ += ki dt ε_ZMP`` (when valid), clamped to ±ℓ_max, and
+    ``output = −kv · velocity + ℓ``."""
+    k = dt / tau
+    kidt = ki * dt
+    lo = -ell_max
+    for i in range(output.shape[0]):
+        v = integral[i]
+        v -= v * k
+        if valid:
+            v += kidt * error[i]
+        if v < lo:  # np.clip (NaN stays NaN)
+            v = lo
+        elif v > ell_max:
+            v = ell_max
+        integral[i] = v
+        output[i] = -kv * velocity[i]
+        output[i] += v
+
+
+# ----- the ZMP estimator -----------------------------------------------------------------------
+
+
+@_njit
+def _zmp_foot(f, pos, neg_tol, limit, min_load, out, o):
+    """One foot of ``ZmpEstimator._foot``: out[o:o+3] = ZMP x, y, W. Returns 1 valid, 0
+    unloaded, −1 when a reading needs the fault analysis (the caller's Python path)."""
+    k = f.shape[0]
+    total = 0.0
+    lo = math.inf
+    hi = -math.inf
+    for i in range(k):
+        v = f[i]
+        total += v
+        lo = min(lo, v)
+        hi = max(hi, v)
+    if not (math.isfinite(total) and lo >= -neg_tol and hi <= limit):
+        return -1
+    w = 0.0
+    sx = 0.0
+    sy = 0.0
+    for i in range(k):
+        v = f[i]
+        if not v > 0.0:
+            v = 0.0
+        w += v
+        sx += v * pos[i, 0]
+        sy += v * pos[i, 1]
+    out[o + 2] = w
+    if not w >= min_load:
+        out[o] = 0.0
+        out[o + 1] = 0.0
+        return 0
+    out[o] = sx / w
+    out[o + 1] = sy / w
+    return 1
+
+
+@_njit
+def zmp_estimate(fl, fr, pos_l, pos_r, R_l, R_r, neg_tol, limit, min_load, out):
+    """``ZmpEstimator.update`` for fault-free readings and finite rotations.
+
+    out = [x_L, y_L, W_L, x_R, y_R, W_R, α, ε_x, ε_y]; returns valid_L + 2 valid_R, or −1
+    when the caller must take its Python path (a faulty reading, a non-finite rotation).
+    """
+    if not math.isfinite(R_l[0, 0] + R_l[0, 1] + R_l[1, 0] + R_l[1, 1]):
+        return -1
+    if not math.isfinite(R_r[0, 0] + R_r[0, 1] + R_r[1, 0] + R_r[1, 1]):
+        return -1
+    vl = _zmp_foot(fl, pos_l, neg_tol, limit, min_load, out, 0)
+    if vl < 0:
+        return -1
+    vr = _zmp_foot(fr, pos_r, neg_tol, limit, min_load, out, 3)
+    if vr < 0:
+        return -1
+    wl = out[2]
+    wr = out[5]
+    if vl and vr:
+        alpha = 1.0 / (1.0 + wr / wl)
+    elif vl:
+        alpha = 1.0
+    elif vr:
+        alpha = 0.0
+    else:
+        alpha = 0.5
+    ex = 0.0
+    ey = 0.0
+    if vl:
+        x = -out[0]
+        y = -out[1]
+        ex += alpha * (R_l[0, 0] * x + R_l[0, 1] * y)
+        ey += alpha * (R_l[1, 0] * x + R_l[1, 1] * y)
+    if vr:
+        x = -out[3]
+        y = -out[4]
+        ex += (1.0 - alpha) * (R_r[0, 0] * x + R_r[0, 1] * y)
+        ey += (1.0 - alpha) * (R_r[1, 0] * x + R_r[1, 1] * y)
+    out[6] = alpha
+    out[7] = ex
+    out[8] = ey
+    return vl + 2 * vr
