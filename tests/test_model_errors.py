@@ -221,7 +221,8 @@ def test_unknown_builtin_robot() -> None:
 
 
 def test_unknown_frame_lists_valid_names(robot: RobotModel) -> None:
-    with pytest.raises(FrameNotFound, match=r"unknown frame 'l_foot'; (did you mean .*\? )?known frames: ") as info:
+    message = r"unknown frame 'l_foot'; (did you mean .*\? )?known frames: "
+    with pytest.raises(FrameNotFound, match=message) as info:
         robot.frame_id("l_foot")
     # The message shows the first 40 names (HOAP-3 has 80 frames), the exception holds them all.
     assert "l_sole" in str(info.value) and f"({len(robot.frame_names)} in all)" in str(info.value)

@@ -26,6 +26,7 @@ from wbc.solver import (
 
 N = 28
 TOL = 1e-9
+JIT = [pytest.param(True, id="compiled"), pytest.param(False, id="numpy")]
 
 
 def random_stack(
@@ -393,9 +394,12 @@ def test_result_structure() -> None:
 # --------------------------------------------------------------------------- fast solver
 
 
+@pytest.mark.parametrize("jit", JIT)
 @pytest.mark.parametrize("seed", range(40))
-def test_fast_solver_matches_reference(seed: int) -> None:
-    """Random stacks (2-5 levels, rows 2-6, n = 28), full rank or rank-deficient: 1e-10."""
+def test_fast_solver_matches_reference(seed: int, jit: bool) -> None:
+    """Random stacks (2-5 levels, rows 2-6, n = 28), full rank or rank-deficient: 1e-10, on
+    the compiled path (``jit=True``: one call for up to 4 task levels, one per level beyond)
+    and on the NumPy path."""
     rng = np.random.default_rng(500 + seed)
     levels = random_stack(
         rng,
@@ -404,12 +408,13 @@ def test_fast_solver_matches_reference(seed: int) -> None:
         rank_deficient=seed % 4 != 0,
     )
     ref = solve_recursive(levels, N).dq
-    fast = RecursiveSolver(N).solve(levels)
+    fast = RecursiveSolver(N, jit=jit).solve(levels)
     np.testing.assert_allclose(fast, ref, atol=1e-10, rtol=0)
 
 
+@pytest.mark.parametrize("jit", JIT)
 @pytest.mark.parametrize("seed", range(20))
-def test_fast_solver_matches_reference_in_damping_zone(seed: int) -> None:
+def test_fast_solver_matches_reference_in_damping_zone(seed: int, jit: bool) -> None:
     """Every Jacobian has a singular value in (0, ε): agreement to 1e-8 relative to
     max(1, ‖Δq‖∞). 1e-10 is not to be had here: an error δ in Δq_{k-1} comes out of level k as
     J̃_k⁺ J_k δ, up to ‖J̃⁺‖‖J‖ ≈ 29·7 ≈ 200 times larger, so the round-off of the two product
@@ -425,24 +430,28 @@ def test_fast_solver_matches_reference_in_damping_zone(seed: int) -> None:
         near_singular=True,
     )
     ref = solve_recursive(levels, N).dq
-    fast = RecursiveSolver(N).solve(levels)
+    fast = RecursiveSolver(N, jit=jit).solve(levels)
     np.testing.assert_allclose(fast, ref, atol=1e-8 * max(1.0, np.abs(ref).max()), rtol=0)
 
 
+@pytest.mark.parametrize("jit", JIT)
 @pytest.mark.parametrize("damping, threshold", [(0.0, 0.0), (0.02, 0.04), (0.5, 1.0), (0.1, 0.0)])
-def test_fast_solver_matches_reference_with_other_damping(damping: float, threshold: float) -> None:
+def test_fast_solver_matches_reference_with_other_damping(
+    damping: float, threshold: float, jit: bool
+) -> None:
     rng = np.random.default_rng(600)
-    solver = RecursiveSolver(N, damping=damping, threshold=threshold)
+    solver = RecursiveSolver(N, damping=damping, threshold=threshold, jit=jit)
     for _ in range(10):
         levels = random_stack(rng, int(rng.integers(2, 6)), identity_last=True)
         ref = solve_recursive(levels, N, damping=damping, threshold=threshold).dq
         np.testing.assert_allclose(solver.solve(levels), ref, atol=1e-10, rtol=0)
 
 
-def test_fast_solver_hoap3_shaped_and_reused() -> None:
+@pytest.mark.parametrize("jit", JIT)
+def test_fast_solver_hoap3_shaped_and_reused(jit: bool) -> None:
     """6×28, 3×28, identity: the paper's stack; one solver reused, buffers grown on demand."""
     rng = np.random.default_rng(12)
-    solver = RecursiveSolver(N, max_rows=4)
+    solver = RecursiveSolver(N, max_rows=4, jit=jit)
     for _ in range(5):
         levels = [
             StackLevel(rng.normal(size=(6, N)), rng.normal(size=6)),
@@ -454,8 +463,38 @@ def test_fast_solver_hoap3_shaped_and_reused() -> None:
         out[:] = 0.0  # the returned array is the caller's: the next solve is unaffected
     # more task rows than joints: later levels are fully damped/zeroed, still equal
     levels = random_stack(rng, 5, identity_last=True, n=10)
-    np.testing.assert_allclose(RecursiveSolver(10).solve(levels),
+    np.testing.assert_allclose(RecursiveSolver(10, jit=jit).solve(levels),
                                solve_recursive(levels, 10).dq, atol=1e-10, rtol=0)
+
+
+@pytest.mark.parametrize("jit", JIT)
+@pytest.mark.parametrize("depth", [1, 2, 3, 4, 5, 7])
+def test_fast_solver_matches_reference_at_every_depth(depth: int, jit: bool) -> None:
+    """Every task-level count (the compiled path has one kernel per count up to 4 and a
+    per-level loop beyond), with and without the identity level, one solver reused: 1e-10."""
+    rng = np.random.default_rng(900 + depth)
+    solver = RecursiveSolver(N, max_rows=6, jit=jit)
+    for k in range(8):
+        levels = random_stack(rng, depth, max_total_rows=N, identity_last=bool(k % 2),
+                              rank_deficient=k % 3 == 0)
+        np.testing.assert_allclose(solver.solve(levels), solve_recursive(levels, N).dq,
+                                   atol=1e-10, rtol=0)
+
+
+def test_compiled_solver_takes_views_lists_and_other_layouts() -> None:
+    """Non-contiguous Jacobians, lists and int errors give the NumPy path's answer."""
+    rng = np.random.default_rng(14)
+    big = rng.normal(size=(12, 2 * N))
+    J1, J2 = big[:6, ::2], big[6:9, 1::2]  # strided views
+    e1, e2, e3 = rng.normal(size=6), rng.normal(size=3), rng.normal(size=N)
+    ref = solve_recursive([StackLevel(J1, e1), StackLevel(J2, e2), StackLevel(None, e3)], N).dq
+    solver = RecursiveSolver(N, jit=True)
+    np.testing.assert_allclose(solver.solve([(J1, e1), (J2, e2), (None, e3)]), ref, atol=1e-10)
+    np.testing.assert_allclose(
+        solver.solve([[J1.tolist(), e1.tolist()], (J2.copy(), e2), (None, e3)]), ref, atol=1e-10
+    )
+    dq = solver.solve([(np.eye(N)[:2], np.array([1, 2])), (None, np.zeros(N))])
+    np.testing.assert_allclose(dq[:3], [1.0, 2.0, 0.0], atol=1e-15)
 
 
 def test_fast_solver_accepts_plain_tuples_and_lists() -> None:

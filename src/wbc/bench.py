@@ -180,7 +180,7 @@ def time_ticks(
         for loop in loops:
             loop.advance(block, record=True)
         done += block
-        if progress is not None:
+        if progress is not None and (done == ticks or done % max(ticks // 4, 1) < block):
             progress(f"{done}/{ticks} ticks")
     out: dict[str, dict[str, Any]] = {}
     for loop in loops:

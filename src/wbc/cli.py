@@ -15,6 +15,18 @@ class UserError(WbcError):
     """A mistake in what the user typed: printed as one line, exit code 2."""
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line on stderr (no usage block), exit code 2.
+
+    Subparsers inherit the class (``add_subparsers`` uses ``type(self)``), so every
+    ``wbc ...: error: ...`` from argparse (unknown option, wrong type, bad choice, missing
+    argument) is a single line.
+    """
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def cmd_model(args: argparse.Namespace) -> int:
     """Print the joints with their limits, the mass, the CoM and the soles at the default pose."""
     from wbc.model import Kinematics, load_robot
@@ -44,13 +56,16 @@ def cmd_model(args: argparse.Namespace) -> int:
 
 def _scenario_from_args(args: argparse.Namespace):  # -> Scenario
     from wbc.scenarios import Push, Scenario
+    from wbc.sim.faults import parse_fault
 
     zmp = "off" if args.no_zmp else args.zmp
     push = Push(args.push_force, args.push_direction, args.push_at, args.push_duration)
+    faults = [parse_fault(text) for text in (getattr(args, "fault", None) or [])]
     return Scenario(
         kind=args.scenario, duration=args.duration, zmp=zmp, push=push,
         amplitude=args.amplitude, frequency=args.frequency, robot=args.robot,
         force_noise=args.force_noise, encoder_noise=args.encoder_noise, seed=args.seed,
+        faults=faults, weight_shift=args.weight_shift, weight_shift_at=args.weight_shift_at,
     ).validate()
 
 
@@ -63,9 +78,71 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = _scenario_from_args(args)
     out = Path(args.out) if args.out else Path("out") / scenario.kind
     video = Path(args.video) if args.video else None
-    summary = run_scenario(scenario, out, progress=not args.quiet, video=video)
+    _output_folder(out)
+    summary = run_scenario(scenario, out, progress=not args.quiet, video=video,
+                           checks=not args.no_checks)
     print(format_summary(summary, out))
     return 1 if summary["fell"] else 0
+
+
+def _output_folder(out) -> None:
+    """Create the output folder before a long run, so that a bad path fails at once."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"cannot create the output folder {out}: {exc.strerror or exc}") from None
+    if not out.is_dir():
+        raise UserError(f"output folder {out} is not a folder")
+
+
+def cmd_faults(args: argparse.Namespace) -> int:
+    """List the faults that ``wbc run --fault NAME@TIME`` can inject, one line each."""
+    from wbc.sim.faults import describe_faults
+
+    for line in describe_faults():
+        print(line)
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """The push-recovery map: stand, pushed over a grid of directions and strengths."""
+    from pathlib import Path
+
+    from wbc.scenarios.sweep import GRIDS, format_largest, sweep_pushes
+
+    grid = GRIDS[args.grid]
+    if args.modes:
+        from dataclasses import replace
+
+        grid = replace(grid, modes=tuple(m.strip() for m in args.modes.split(",") if m.strip()))
+    out = Path(args.out) if args.out else Path("out") / "sweep"
+    _output_folder(out)
+    result = sweep_pushes(grid, out, jobs=args.jobs, progress=not args.quiet)
+    print(f"push sweep ({args.grid} grid): {len(result.rows)} runs in {result.wall_s:.0f} s; "
+          "largest push survived per direction:")
+    print(format_largest(result))
+    violations = sum(r["limit_violations"] for r in result.rows)
+    print(f"  limit violations over all runs: {violations}")
+    print(f"  wrote {out}/pushes.csv, push_map.png, sweep.json")
+    return 0
+
+
+def cmd_soak(args: argparse.Namespace) -> int:
+    """Ten simulated minutes (by default) of standing with sensor noise; exit 1 if it failed."""
+    from pathlib import Path
+
+    from wbc.scenarios.soak import format_soak, run_soak
+
+    out = Path(args.out) if args.out else Path("out") / "soak"
+    _output_folder(out)
+    summary = run_soak(
+        args.duration, out, force_noise=args.force_noise, encoder_noise=args.encoder_noise,
+        seed=args.seed, window=args.window, drift_bound=args.drift_bound, zmp=args.zmp,
+        progress=not args.quiet,
+    )
+    print(format_soak(summary))
+    print(f"  wrote {out}/soak.json, soak.csv, soak.png")
+    return 0 if summary["passed"] else 1
 
 
 def cmd_view(args: argparse.Namespace) -> int:
@@ -77,6 +154,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     from wbc.sim.mujoco_backend import MujocoRobot, launch_viewer
 
     scenario = _scenario_from_args(args)
+    if scenario.faults:
+        raise UserError("--fault works with wbc run only")
     robot = load_robot(scenario.robot)
     sim = MujocoRobot(robot)
     sim.reset()
@@ -130,6 +209,23 @@ def format_summary(summary: dict, out) -> str:
         f"{summary['real_time_factor']:.1f}x real time; {summary['nan_commands']} NaN commands, "
         f"{summary['limit_violations']} limit violations"
     )
+    faults = summary.get("faults") or []
+    if faults:
+        lines.append(f"  {len(faults)} fault(s) detected:")
+        for f in faults[:8]:
+            cleared = "" if f.get("cleared_s") is None else f", cleared at {f['cleared_s']:.3f} s"
+            lines.append(f"    {f['time_s']:.3f} s {f['kind']} ({f['source']}): {f['detail']} -> "
+                         f"{f['fallback']}{cleared}")
+        if len(faults) > 8:
+            lines.append(f"    ... {len(faults) - 8} more in summary.json")
+    elif "faults" in summary:
+        lines.append("  no fault detected")
+    if summary.get("safe_state"):
+        st = summary["safe_state"]
+        lines.append(f"  SAFE STATE at {st['time_s']:.3f} s: {st['reason']}; {st['action']}")
+    if "watchdog_overruns" in summary:
+        lines.append(f"  watchdog: {summary['watchdog_overruns']} tick(s) over the "
+                     f"{summary['watchdog']['budget_us']:.0f} us budget")
     lines.append(f"  wrote {out}/log.csv, summary.json, zmp.png, joints.png, com.png")
     return "\n".join(lines)
 
@@ -140,7 +236,7 @@ def _vec(v: np.ndarray) -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``wbc`` (subcommands register themselves here)."""
-    parser = argparse.ArgumentParser(prog="wbc", description=__doc__)
+    parser = OneLineParser(prog="wbc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     p = sub.add_parser("model", help="joints, limits, mass, CoM and soles of a robot model")
     p.add_argument("--robot", default="hoap3", help="built-in robot name or robot config YAML")
@@ -155,8 +251,65 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--out", help="output folder (default out/SCENARIO)")
             p.add_argument("--video", help="also render an MP4 offscreen to this file")
             p.add_argument("--quiet", action="store_true", help="no progress line")
+            p.add_argument("--no-checks", action="store_true",
+                           help="turn the controller's input plausibility checks off")
         p.set_defaults(func=func)
+    p = sub.add_parser("faults", help="list the faults --fault NAME@TIME can inject")
+    p.set_defaults(func=cmd_faults)
+    _sweep_parser(sub)
+    _soak_parser(sub)
+    from wbc import bench
+
+    p = sub.add_parser("bench", help="time the control tick (median, p99, stages), baselines "
+                       "and the closed loop's real-time factor")
+    bench.add_arguments(p)
+    p.set_defaults(func=bench.run)
     return parser
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _sweep_parser(sub) -> None:
+    from wbc.scenarios.sweep import GRIDS
+
+    p = sub.add_parser("sweep", help="push-recovery map over push directions and strengths")
+    p.add_argument("what", choices=("pushes",), help="what to sweep: pushes")
+    p.add_argument("--grid", choices=tuple(GRIDS), default="coarse",
+                   help="coarse (8 directions, 272 runs), fine (16 directions, 1056 runs) or "
+                   "tiny (a smoke test)")
+    p.add_argument("--modes", default=None,
+                   help="comma-separated ZMP modes to compare (default off,damping)")
+    p.add_argument("--jobs", type=_positive_int, default=None,
+                   help="processes in parallel (default: the number of CPUs)")
+    p.add_argument("--out", help="output folder (default out/sweep)")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.set_defaults(func=cmd_sweep)
+
+
+def _soak_parser(sub) -> None:
+    from wbc.controller.zmp_regulation import REGULATORS
+
+    p = sub.add_parser("soak", help="long standing run with sensor noise: drift, faults, tick times")
+    p.add_argument("--duration", type=float, default=600.0, help="simulated time [s] (600)")
+    p.add_argument("--force-noise", type=float, default=0.3, help="force-sensor noise std [N]")
+    p.add_argument("--encoder-noise", type=float, default=2.4e-5,
+                   help="encoder noise std [rad] (2.4e-5: HOAP-3's 1/209 deg quantisation)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed")
+    p.add_argument("--window", type=float, default=60.0, help="statistics window [s] (60)")
+    p.add_argument("--drift-bound", type=float, default=0.05,
+                   help="bound on max |q(t) - q(0)| over the last window [rad]")
+    p.add_argument("--zmp", choices=REGULATORS, default="damping", help="ZMP regulator mode")
+    p.add_argument("--out", help="output folder (default out/soak)")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.set_defaults(func=cmd_soak)
 
 
 def _scenario_arguments(p: argparse.ArgumentParser) -> None:
@@ -179,20 +332,41 @@ def _scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force-noise", type=float, default=0.0, help="force-sensor noise std [N]")
     p.add_argument("--encoder-noise", type=float, default=0.0, help="encoder noise std [rad]")
     p.add_argument("--seed", type=int, default=0, help="noise seed")
+    p.add_argument("--fault", action="append", metavar="NAME@TIME[:key=value,...]",
+                   help="inject a fault (repeatable; wbc faults lists them), e.g. "
+                   "force_stuck@1.5:side=right,channel=2")
+    p.add_argument("--weight-shift", type=float, default=0.0,
+                   help="move the CoM reference toward the left foot by this much [m] (- right)")
+    p.add_argument("--weight-shift-at", type=float, default=1.0,
+                   help="start of the weight shift (1 s long) [s]")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: run a subcommand; user errors print one line and return 2."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: --help (0) or a one-line error (2)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     if getattr(args, "duration", 0) is None:
         args.duration = 20.0 if args.scenario == "squat" else 8.0
     func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)
     except WbcError as exc:
-        print(f"wbc {args.command}: error: {exc}", file=sys.stderr)
+        print(f"wbc {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a file or folder that cannot be read or written
+        print(f"wbc {args.command}: error: {exc.strerror or exc}"
+              f"{f': {exc.filename}' if exc.filename else ''}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"wbc {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
 
 
 if __name__ == "__main__":

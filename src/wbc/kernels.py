@@ -697,28 +697,24 @@ def apply_limits(q, dq, lower, upper, q_prev, max_step, q_ref, dq_out):
 
 
 @_njit
-def all_finite(x):
-    """True if the 1-D array holds no NaN or inf."""
+def all_within(x, bound):
+    """True if every entry of the 1-D array is finite and in (−bound, bound)."""
     for i in range(x.shape[0]):
-        if not math.isfinite(x[i]):
+        v = x[i]
+        if not (-bound < v < bound):  # False for NaN too
             return False
     return True
 
 
-# ----- small task helpers ----------------------------------------------------------------------
-
-
 @_njit
-def sub3(a, b, out):
-    """``out = a − b`` for 3-vectors."""
+def com_task(desired, com, regulator_out, has_regulator, gain, velocity, dt, error, injection, e):
+    """The CoM task after its regulator: ``error = desired − com``, ``injection[:2] =
+    regulator_out`` (if any), ``e = gain · (error + injection) + velocity · dt``."""
+    if has_regulator:
+        injection[0] = regulator_out[0]
+        injection[1] = regulator_out[1]
     for i in range(3):
-        out[i] = a[i] - b[i]
-
-
-@_njit
-def com_task_input(gain, error, injection, velocity, dt, e):
-    """``e = gain · (error + injection) + velocity · dt`` (the CoM task's solver input)."""
-    for i in range(e.shape[0]):
+        error[i] = desired[i] - com[i]
         e[i] = gain[i] * (error[i] + injection[i])
         e[i] += velocity[i] * dt
 

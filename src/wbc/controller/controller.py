@@ -31,6 +31,7 @@ from wbc.tasks.task import Task, TickContext
 
 STAGES = ("kinematics", "tasks", "solve", "limits")
 _now = time.perf_counter_ns
+_Q_ABSURD = 1e4  # [rad] an encoder reading this large is a fault, not an angle
 
 
 @dataclass
@@ -231,16 +232,26 @@ class WholeBodyController:
         info = self.info
         info.faults.clear()
         info.t = t
-        arr = np.asarray(q, dtype=float)
+        try:
+            arr = np.asarray(q, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidConfiguration(
+                f"measured q must be an array of {self.robot.n} floats, got {type(q).__name__}"
+            ) from None
         if arr.shape != (self.robot.n,):
             raise InvalidConfiguration(
                 f"measured q must have shape ({self.robot.n},), got {arr.shape}"
             )
         jit = self.jit
-        finite = kernels.all_finite(arr) if jit else bool(np.all(np.isfinite(arr)))
+        if jit:  # the same test in one compiled call
+            finite = kernels.all_within(arr, _Q_ABSURD)
+        else:
+            finite = bool(np.all(np.isfinite(arr)))
+            # an absurd reading (|q| >= 1e4 rad) is handled like NaN: it would overflow the tick
+            finite = finite and -_Q_ABSURD < arr.min() and arr.max() < _Q_ABSURD
         if not self._started:
             if not finite:
-                raise InvalidConfiguration("the first measured q holds NaN or inf")
+                raise InvalidConfiguration("the first measured q holds NaN, inf or |q| >= 1e4 rad")
             self.reset(arr, t)
         if not finite:
             info.faults.append("encoder_nonfinite")
@@ -258,7 +269,11 @@ class WholeBodyController:
         ctx.dt = elapsed if 0.0 < elapsed <= 0.1 else self.dt
         ctx.zmp = info.zmp = self._measure_zmp(forces)
         computed: dict[int, StackLevel] = {}
-        levels = self._levels(self._tasks, computed)
+        if self._old_tasks is None:  # no blend: each task once, no bookkeeping
+            kin = self.kin
+            levels = [task.compute(kin, ctx) for task in self._tasks]
+        else:
+            levels = self._levels(self._tasks, computed)
         t2 = _now()
 
         dq = self.solver.solve(levels)
@@ -309,15 +324,11 @@ class WholeBodyController:
     def _measure_zmp(self, forces: Mapping[str, np.ndarray] | None) -> ZmpMeasurement | None:
         if forces is None:
             return None
-        missing = [side for side in SIDES if side not in forces]
-        if missing:
+        if "left" not in forces or "right" not in forces:
+            missing = [side for side in SIDES if side not in forces]
             raise SensorError(f"foot forces missing for {', '.join(missing)}; give both feet")
-        return self.zmp_estimator.update(
-            forces["left"],
-            forces["right"],
-            self.kin.sole_pose("left")[0],
-            self.kin.sole_pose("right")[0],
-        )
+        R_left, R_right = self.kin.sole_rotations()
+        return self.zmp_estimator.update(forces["left"], forces["right"], R_left, R_right)
 
     def _apply_limits_jit(self, q: np.ndarray, dq: np.ndarray) -> bool:
         """``_apply_limits`` in one compiled call; False (nothing done) if Δq is not finite."""

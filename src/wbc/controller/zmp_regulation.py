@@ -50,6 +50,12 @@ class ZmpRegulator(ABC):
         self.dt = _finite(dt, "regulator dt [s]", 0.0, strict=True)
         self.output = np.zeros(2)
 
+    @property
+    def position(self) -> np.ndarray:
+        """The part of the last output that is a CoM displacement target (x, y) [m], as
+        opposed to velocity feedback; the CoM task's integral action tracks it."""
+        return self.output
+
     @abstractmethod
     def reset(self) -> None:
         """Forget the filters' and integrators' state."""
@@ -81,6 +87,11 @@ class PaperPD(ZmpRegulator):
         self._error = LowPass(error_cutoff_hz, self.dt, 2)
         self._derivative = FilteredDerivative(derivative_cutoff_hz, self.dt, 2)
 
+    @property
+    def position(self) -> np.ndarray:
+        """``kp LP(ε_ZMP)`` (the derivative term is left out)."""
+        return self.kp * self._error.value
+
     def reset(self) -> None:
         self._error.reset()
         self._derivative.reset()
@@ -110,9 +121,13 @@ class VelocityDampingIntegral(ZmpRegulator):
         tau: float = 5.0,
         ell_max: float = 0.01,
         velocity_cutoff_hz: float = 20.0,
+        kd: float = 0.0,
+        derivative_cutoff_hz: float = 5.0,
         dt: float = 0.001,
     ):
         super().__init__(dt)
+        self.kd = _finite(kd, "damping ZMP regulator kd [s]")
+        self._zmp_rate = FilteredDerivative(derivative_cutoff_hz, self.dt, 2)
         self.kv = _finite(kv, "damping ZMP regulator kv [s]", 0.0)
         self.ki = _finite(ki, "damping ZMP regulator ki [1/s]", 0.0)
         self.tau = _finite(tau, "damping ZMP regulator tau [s]", 0.0, strict=True)
@@ -120,8 +135,14 @@ class VelocityDampingIntegral(ZmpRegulator):
         self._velocity = FilteredDerivative(velocity_cutoff_hz, self.dt, 2)
         self.integral = np.zeros(2)
 
+    @property
+    def position(self) -> np.ndarray:
+        """The leaky integral ``ℓ`` (the damping term is left out)."""
+        return self.integral
+
     def reset(self) -> None:
         self._velocity.reset()
+        self._zmp_rate.reset()
         self.integral[:] = 0.0
         self.output[:] = 0.0
 
@@ -132,6 +153,8 @@ class VelocityDampingIntegral(ZmpRegulator):
             kernels.damping_integral(velocity, self.integral, zmp.error if valid else _ZERO2,
                                      valid, dt, self.tau, self.ki, self.kv, self.ell_max,
                                      self.output)
+            if self.kd != 0.0:
+                self._add_zmp_rate(zmp)
             return self.output
         decay = self.integral * (dt / self.tau)
         self.integral -= decay
@@ -140,7 +163,14 @@ class VelocityDampingIntegral(ZmpRegulator):
         np.clip(self.integral, -self.ell_max, self.ell_max, out=self.integral)
         np.multiply(-self.kv, velocity, out=self.output)
         self.output += self.integral
+        if self.kd != 0.0:
+            self._add_zmp_rate(zmp)
         return self.output
+
+    def _add_zmp_rate(self, zmp: ZmpMeasurement | None) -> None:
+        """``+ kd · d/dt LP(ε_ZMP)`` (no feedback: the error is taken as 0)."""
+        error = zmp.error if zmp is not None and zmp.valid else _ZERO2
+        self.output += self.kd * self._zmp_rate.update(error)
 
 
 def make_regulator(mode: str, dt: float = 0.001, **gains: float) -> ZmpRegulator | None:

@@ -80,6 +80,7 @@ class Kinematics:
             o += 12 + 6 * n
         (R_l, p_l, m_l), (R_r, p_r, m_r) = (self._views(self._sole_id[s]) for s in SIDES)
         self._sole_views = (R_l, p_l, R_r, p_r)
+        self._sole_R = (self._sole_out[0][1][0], self._sole_out[1][1][0])
         self._masks = np.stack([m_l, m_r])
 
     @property
@@ -146,9 +147,13 @@ class Kinematics:
             self.q[:] = q
             self._q_full[7:] = q
         model, data = self.model, self.data
-        pin.computeJointJacobians(model, data, self._q_full)
-        pin.updateFramePlacements(model, data)
-        pin.jacobianCenterOfMass(model, data, False)
+        if self.jit:  # the same: jacobianCenterOfMass(q) also computes the joint Jacobians
+            pin.jacobianCenterOfMass(model, data, self._q_full, False)
+            pin.updateFramePlacements(model, data)
+        else:
+            pin.computeJointJacobians(model, data, self._q_full)
+            pin.updateFramePlacements(model, data)
+            pin.jacobianCenterOfMass(model, data, False)
         self._jacobians.clear()
         self._poses.clear()
         self._updated = True
@@ -228,6 +233,14 @@ class Kinematics:
             J[3:] = self._Rt_ref @ (Jw[3:, 6:] - self._Jw_ref)
             self._jacobians[fid] = J
         return J
+
+    def sole_rotations(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rotations (3, 3) of the left and the right sole in the reference sole frame."""
+        if self.jit and self._updated:
+            return self._sole_R
+        feet = self.robot.feet
+        return (self.frame_pose(feet["left"].sole_frame)[0],
+                self.frame_pose(feet["right"].sole_frame)[0])
 
     def sole_pose(self, side: str) -> tuple[np.ndarray, np.ndarray]:
         """Pose of a sole frame (``"left"``/``"right"``) in the reference sole frame."""

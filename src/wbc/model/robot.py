@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
-from wbc.exceptions import FrameNotFound, InvalidConfiguration, JointNotFound, ModelError
+from wbc.exceptions import FrameNotFound, InvalidConfiguration, JointNotFound, ModelError, WbcError
 
 ASSETS = Path(__file__).parent / "assets"
 SIDES = ("left", "right")
@@ -171,6 +171,43 @@ def _load_pinocchio(model_path: Path) -> pin.Model:
     raise ModelError(f"model file {model_path} must be .urdf or .xml (MJCF), got {suffix!r}")
 
 
+_NUMBER = (int, float)
+#: the kind of value of each top-level configuration field: (accepted types, description)
+_FIELD_KINDS: dict[str, tuple[tuple[type, ...], str]] = {
+    "name": ((str,), "a name"),
+    "model": ((str, Path), "the path of a URDF or MJCF file"),
+    "feet": ((dict,), "a mapping with 'left' and 'right'"),
+    "sole_size": ((list, tuple), "[length, width] in m"),
+    "imu": ((str, type(None)), "a frame name"),
+    "torso": ((str, type(None)), "a frame name"),
+    "velocity_limit": ((*_NUMBER, dict, type(None)), "a speed [rad/s] or {default: v, joint: v}"),
+    "servo_stiffness": ((*_NUMBER, dict, type(None)), "a stiffness or {default: k, joint: k}"),
+    "joint_limit_task_joints": ((list, tuple, type(None)), "a list of joint names"),
+    "controlled_joints": ((list, tuple, type(None)), "a list of joint names"),
+    "postures": ((dict, type(None)), "a mapping of posture name to {joint: angle}"),
+    "default_posture": ((str,), "a posture name"),
+    "locked_posture": ((str,), "a posture name"),
+}
+
+
+def _check_kinds(config: dict[str, Any]) -> None:
+    for key, (kinds, what) in _FIELD_KINDS.items():
+        if key in config:
+            value = config[key]
+            if isinstance(value, bool) or not isinstance(value, kinds):
+                raise ModelError(
+                    f"robot configuration: field {key!r} must be {what}, got {value!r:.60}"
+                )
+    feet = config.get("feet")
+    if isinstance(feet, dict):
+        for side in SIDES:
+            if side in feet and not isinstance(feet[side], dict):
+                raise ModelError(
+                    f"robot configuration: feet.{side} must be a mapping with 'sole' and "
+                    f"'sensors', got {feet[side]!r:.60}"
+                )
+
+
 def robot_from_config(config: dict[str, Any], base_dir: Path = Path()) -> RobotModel:
     """Build a RobotModel from a configuration mapping (see ``assets/hoap3/hoap3.yaml``).
 
@@ -178,8 +215,25 @@ def robot_from_config(config: dict[str, Any], base_dir: Path = Path()) -> RobotM
     ``feet.{left,right}.sensors`` (sensor frame names, or [x, y] positions in the sole frame).
     Optional: ``controlled_joints`` (others are locked at ``locked_posture``), ``sole_size``,
     ``imu``, ``torso``, ``velocity_limit`` (scalar or per joint), ``postures``,
-    ``default_posture``, ``joint_limit_task_joints``.
+    ``default_posture``, ``joint_limit_task_joints``. Any missing or malformed field raises
+    ModelError (or JointNotFound / FrameNotFound for an unknown name).
     """
+    if not isinstance(config, dict):
+        raise ModelError(f"robot configuration must be a mapping, got {type(config).__name__}")
+    _check_kinds(config)
+    try:
+        return _robot_from_config(config, base_dir)
+    except WbcError:
+        raise
+    except Exception as exc:  # a nested value of the wrong kind (TypeError, ValueError, Boost...)
+        detail = " ".join(str(exc).split())[:200]
+        raise ModelError(
+            f"robot configuration: a field has a value of the wrong kind ({type(exc).__name__}: "
+            f"{detail})"
+        ) from None
+
+
+def _robot_from_config(config: dict[str, Any], base_dir: Path) -> RobotModel:
     name = str(_require(config, "name", "the top level"))
     model_path = (base_dir / str(_require(config, "model", "the top level"))).resolve()
     full = _load_pinocchio(model_path)

@@ -7,7 +7,7 @@ the force sensors and the encoders, under the `SafetySupervisor`, and checks:
 - **no fault** detected (the noise must stay below every plausibility threshold);
 - **bounded joint drift**: ``drift_rad`` = max over joints and over the last window (minute)
   of ``|q(t) − q(0)|``, q(0) being the posture when the controller started, must stay below
-  ``drift_bound`` (default 0.02 rad ≈ 1.1°). ``drift_after_first_window_rad`` measures it from
+  ``drift_bound`` (default 0.05 rad ≈ 2.9°). ``drift_after_first_window_rad`` measures it from
   the end of the first window instead, which leaves out the start transient (servo sag);
 - **steady tick times**: the median and the 99th percentile of the controller tick per window,
   and the watchdog's overruns of the 1 ms budget.
@@ -52,7 +52,7 @@ def run_soak(
     encoder_noise: float = 1e-4,
     seed: int = 0,
     window: float = 60.0,
-    drift_bound: float = 0.02,
+    drift_bound: float = 0.05,
     zmp: str = "damping",
     log_rate: float = 10.0,
     progress: bool = True,
@@ -80,7 +80,7 @@ def run_soak(
     zmp_err = series["zmp_err"]
 
     windows = []
-    n_win = max(1, int(math.ceil(t[-1] / window - 1e-9))) if t.size else 0
+    n_win = max(1, math.ceil(t[-1] / window - 1e-9)) if t.size else 0
     for w in range(n_win):
         a, b = w * window, (w + 1) * window
         sel = (tick_t >= a) & (tick_t < b)

@@ -114,8 +114,8 @@ GRIDS: dict[str, SweepGrid] = {
     # 16 directions × (19 + 14) × 2 = 1056 runs (≈ 25 min on 2 cores)
     "fine": SweepGrid(
         directions=_directions(16),
-        impulses=tuple(float(x) for x in np.round(np.arange(0.5, 7.01, 0.5), 2))
-        + (0.75, 1.25, 1.75, 2.25, 2.75),
+        impulses=(*(float(x) for x in np.round(np.arange(0.5, 7.01, 0.5), 2)),
+                  0.75, 1.25, 1.75, 2.25, 2.75),
         forces=tuple(float(x) for x in np.arange(2.0, 28.01, 2.0)),
     ),
     # for tests: 8 directions, one strength each
@@ -209,7 +209,7 @@ class _Progress:
 def _clock(seconds: float) -> str:
     if not math.isfinite(seconds):
         return "?"
-    m, s = divmod(int(round(seconds)), 60)
+    m, s = divmod(round(seconds), 60)
     return f"{m}m{s:02d}s" if m else f"{s}s"
 
 

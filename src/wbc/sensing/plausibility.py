@@ -331,9 +331,11 @@ class ForcePlausibility:
         self.dropped["left"], self.dropped["right"] = drop_l, drop_r
         if drop_l and drop_r:
             return None
-        if low < 0.0:  # noise around an unloaded sensor: a plausible reading of 0 N
-            fl = np.maximum(fl, 0.0) if not drop_l else fl
-            fr = np.maximum(fr, 0.0) if not drop_r else fr
+        if low < 0.0 or low != low:  # noise around an unloaded sensor: a reading of 0 N
+            if not drop_l and min(vals[:nl]) < 0.0:
+                fl = np.maximum(fl, 0.0)
+            if not drop_r and min(vals[nl:]) < 0.0:
+                fr = np.maximum(fr, 0.0)
             forces = {"left": fl, "right": fr}
         if drop_l:
             return {"left": self._zeros["left"], "right": fr}

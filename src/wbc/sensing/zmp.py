@@ -49,7 +49,10 @@ def _positions(positions: ArrayLike, name: str) -> np.ndarray:
 
 def _forces(forces: ArrayLike, k: int, name: str) -> np.ndarray:
     """Return `forces` as a float array, raising `SensorError` unless its shape is (k,)."""
-    f = np.asarray(forces, dtype=float)
+    try:
+        f = np.asarray(forces, dtype=float)
+    except (TypeError, ValueError):
+        raise SensorError(f"{name}: expected {k} numbers, got {type(forces).__name__}") from None
     if f.shape != (k,):
         raise SensorError(f"{name}: expected shape ({k},), got {f.shape}")
     return f
@@ -63,7 +66,10 @@ def _rotation(R: ArrayLike | None, name: str) -> tuple[float, float, float, floa
     """
     if R is None:
         return None
-    m = np.asarray(R, dtype=float)
+    try:
+        m = np.asarray(R, dtype=float)
+    except (TypeError, ValueError):
+        raise SensorError(f"{name}: expected a 3x3 rotation, got {type(R).__name__}") from None
     if m.shape != (3, 3):
         raise SensorError(f"{name}: expected shape (3, 3), got {m.shape}")
     r00, r01 = m[0, :2].tolist()
@@ -228,15 +234,16 @@ class ZmpEstimator:
         )
         if code < 0:
             return None
-        xl, yl, wl, xr, yr, wr, alpha, ex, ey = out.tolist()
+        _, _, wl, _, _, wr, alpha, _, _ = out.tolist()
         vl, vr = bool(code & 1), bool(code & 2)
         if vl:
             status = "ok" if vr else "single_support_left"
         else:
             status = "single_support_right" if vr else "no_contact"
+        values = out.copy()  # one read-only copy, three (2,) views of it: like _vec2
+        values.flags.writeable = False
         return ZmpMeasurement(
-            _vec2(xl, yl), _vec2(xr, yr), vl, vr, wl, wr, alpha, _vec2(ex, ey),
-            vl or vr, status, (),
+            values[0:2], values[3:5], vl, vr, wl, wr, alpha, values[7:9], vl or vr, status, (),
         )
 
     def update(

@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -230,7 +230,9 @@ def parse_fault(text: str) -> Fault:
     Raises `FaultSpecError` with one clear line on any mistake.
     """
     if not isinstance(text, str) or "@" not in text:
-        raise FaultSpecError(f"fault {text!r} must be NAME@TIME, e.g. force_stuck@1.5 (wbc faults lists names)")
+        raise FaultSpecError(
+            f"fault {text!r} must be NAME@TIME, e.g. force_stuck@1.5 (wbc faults lists names)"
+        )
     name, _, rest = text.partition("@")
     name = name.strip()
     if name not in FAULT_KINDS:
@@ -388,7 +390,3 @@ class FaultyRobot:
             raise AttributeError(name)
         return getattr(self.inner, name)
 
-
-def with_defaults(fault: Fault) -> Fault:
-    """``fault`` with its value and duration made explicit."""
-    return replace(fault, value=fault.magnitude, duration=fault.length)

@@ -1,0 +1,174 @@
+"""Safety: fall detection, the safe state, the watchdog, limits never exceeded, out-of-reach
+references."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from wbc.controller import paper_stack
+from wbc.controller.safety import (
+    FallDetector,
+    RegulatorGate,
+    SafetySupervisor,
+    Watchdog,
+    _outside,
+    support_polygon,
+)
+from wbc.exceptions import SafetyConfigError
+from wbc.model.kinematics import Kinematics
+from wbc.scenarios import Push, Scenario, run_scenario
+from wbc.sim.interface import RobotState
+
+G = 9.81
+
+
+def test_watchdog_counts_every_overrun():
+    dog = Watchdog(0.001, keep=2)
+    for k, d in enumerate([0.0002, 0.0015, 0.0009, 0.003, 0.002]):
+        dog.note(0.001 * k, d)
+    s = dog.summary()
+    assert s["overruns"] == 3 and s["first_overruns_s"] == [0.001, 0.003] and s["ticks"] == 5
+    assert s["worst_us"] == pytest.approx(3000.0)
+    with pytest.raises(SafetyConfigError):
+        Watchdog(0.0)
+
+
+def test_support_polygon_and_distance_outside():
+    hull = support_polygon(np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5]]))
+    assert len(hull) == 4
+    assert _outside(hull, 0.5, 0.5) == pytest.approx(-0.5)
+    assert _outside(hull, 1.3, 0.5) == pytest.approx(0.3)
+
+
+@pytest.fixture(scope="module")
+def stance_kin(robot):
+    kin = Kinematics(robot)
+    kin.update(robot.posture())
+    return kin
+
+
+def _tilted(theta: float) -> np.ndarray:
+    """Accelerometer reading at rest with the torso pitched forward by theta."""
+    return G * np.array([-math.sin(theta), 0.0, math.cos(theta)])
+
+
+def test_upright_robot_is_not_falling(robot, stance_kin):
+    det = FallDetector(robot, 0.001)
+    det.reset(_tilted(0.0))
+    for _ in range(200):
+        assert det.update(stance_kin, np.zeros(3), _tilted(0.0)) is None
+    assert det.com_outside < -0.02  # the CoM is well inside the two soles
+
+
+def test_leaning_over_the_toes_is_a_fall_before_the_tilt_limit(robot, stance_kin):
+    det = FallDetector(robot, 0.001, tau=0.005)
+    det.reset(_tilted(0.0))
+    reason = None
+    for _ in range(200):
+        reason = reason or det.update(stance_kin, np.zeros(3), _tilted(0.35))
+    assert reason is not None and "CoM" in reason and "support polygon" in reason
+    assert det.tilt < det.max_tilt
+
+
+def test_a_large_torso_tilt_is_a_fall(robot, stance_kin):
+    det = FallDetector(robot, 0.001, tau=0.005)
+    det.reset(_tilted(0.0))
+    reasons = [det.update(stance_kin, np.zeros(3), _tilted(-0.7)) for _ in range(300)]
+    assert any(r and "tilt" in r for r in reasons)
+
+
+def test_the_gyro_alone_tracks_a_fast_fall(robot, stance_kin):
+    """No accelerometer correction (free fall): integrating 3 rad/s for 0.2 s is 0.6 rad."""
+    det = FallDetector(robot, 0.001)
+    det.reset(_tilted(0.0))
+    for _ in range(200):
+        det.update(stance_kin, np.array([0.0, 3.0, 0.0]), np.zeros(3))
+    assert det.tilt == pytest.approx(0.6, abs=0.01)
+
+
+def test_regulator_gate_fades_out_and_back():
+    class Const:
+        output = np.zeros(2)
+
+        def reset(self):
+            pass
+
+        def update(self, zmp, com, dt):
+            return np.array([1.0, -1.0])
+
+    gate = RegulatorGate(Const(), ramp=0.1)
+    gate.target = 0.0
+    outs = [gate.update(None, np.zeros(3), 0.001)[0] for _ in range(200)]
+    assert outs[0] < 1.0 and outs[-1] == 0.0 and np.all(np.diff(outs) <= 0)
+    gate.target = 1.0
+    assert [gate.update(None, np.zeros(3), 0.001)[0] for _ in range(150)][-1] == 1.0
+
+
+def test_supervisor_without_checks_gives_the_raw_readings(robot):
+    ctrl = paper_stack(robot)
+    sup = SafetySupervisor(ctrl, checks=False)
+    q0 = robot.posture()
+    forces = {"left": np.full(4, 10.8), "right": np.full(4, 10.8)}
+    sup.reset(RobotState(0.0, q0, np.zeros(28), forces, np.zeros(3), _tilted(0.0)), t=0.0)
+    spiked = q0.copy()
+    spiked[3] += 0.3
+    sup.step(RobotState(0.001, spiked, np.zeros(28), forces, np.zeros(3), _tilted(0.0)))
+    assert np.allclose(ctrl.kin.q, spiked) and not sup.faults.events
+
+
+@pytest.fixture(scope="module")
+def knocked_over():
+    series: dict = {}
+    summary = run_scenario(Scenario("stand", duration=3.0, push=Push(80.0, 0.0, 0.5, 0.3)), None,
+                           progress=False, series=series)
+    return summary, series["log"]
+
+
+def test_a_fall_puts_the_controller_in_its_safe_state(knocked_over):
+    summary, log = knocked_over
+    state = summary["safe_state"]
+    assert state is not None and state["time_s"] > 0.5
+    assert "held at the last command" in state["action"]
+    assert any(f["kind"] == "fall_detected" for f in summary["faults"])
+    # detected before the simulator's own criterion (torso tilt > 0.8 rad or height < 60 %)
+    assert summary["fall_time_s"] is None or state["time_s"] < summary["fall_time_s"]
+    after = log.col("time") > state["time_s"] + 0.01
+    qref = np.column_stack([log.col(c) for c in log.columns if c.startswith("qref_")])[after]
+    assert after.any() and np.ptp(qref, axis=0).max() == 0.0  # frozen
+    assert np.all(log.col("safe_state")[after] == 1)
+
+
+def test_limits_are_never_exceeded_even_in_a_fall(knocked_over):
+    summary, _ = knocked_over
+    assert summary["limit_violations"] == 0 and summary["nan_commands"] == 0
+    assert summary["watchdog"]["budget_us"] == pytest.approx(1000.0)
+    assert summary["watchdog_overruns"] == summary["watchdog"]["overruns"] >= 0
+
+
+def test_a_squat_beyond_reach_saturates_reports_its_residual_and_does_not_diverge():
+    """10 cm down at 1 Hz: the legs cannot follow. The controller keeps every command in its
+    limits, reports the CoM residual and never produces NaN."""
+    series: dict = {}
+    summary = run_scenario(Scenario("squat", duration=1.2, amplitude=0.1, frequency=1.0), None,
+                           progress=False, series=series)
+    assert summary["nan_commands"] == 0 and summary["limit_violations"] == 0
+    assert summary["com_err_max_m"] > 0.02  # the residual: what it could not reach
+    log = series["log"]
+    assert np.max(log.col("saturated")) > 0
+    q = np.column_stack([log.col(c) for c in log.columns if c.startswith("q_")])
+    assert np.all(np.isfinite(q))
+
+
+def test_a_late_tick_is_integrated_over_the_real_elapsed_time(robot):
+    ctrl = paper_stack(robot)
+    q0 = robot.posture()
+    ctrl.reset(q0, t=0.0)
+    ctrl.step(0.001, q0)
+    assert ctrl._ctx.dt == pytest.approx(0.001)
+    ctrl.step(0.007, q0)  # five periods missed
+    assert ctrl._ctx.dt == pytest.approx(0.006)
+    ctrl.step(0.008, q0)
+    assert ctrl._ctx.dt == pytest.approx(0.001)
