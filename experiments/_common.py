@@ -35,15 +35,17 @@ def log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
-def run(scenario: Scenario) -> dict[str, Any]:
-    """One run, no progress bar, the summary."""
-    return run_scenario(scenario, None, progress=False)
+def run(scenario: Scenario, checks: bool = True) -> dict[str, Any]:
+    """One run, no progress bar, the summary. ``checks=False``: without the safety
+    supervisor's plausibility checks (the raw readings go to the controller)."""
+    return run_scenario(scenario, None, progress=False, checks=checks)
 
 
-def run_logged(scenario: Scenario) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+def run_logged(scenario: Scenario, checks: bool = True
+               ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """One run, the summary and the 200 Hz log as ``{column: array}``."""
     with tempfile.TemporaryDirectory() as tmp:
-        summary = run_scenario(scenario, Path(tmp), progress=False, figures=False)
+        summary = run_scenario(scenario, Path(tmp), progress=False, figures=False, checks=checks)
         return summary, read_csv(Path(tmp) / "log.csv")
 
 
@@ -73,8 +75,8 @@ def stand(zmp: str, force: float = 0.0, direction: float = 0.0, duration: float 
                     push=Push(force, direction, PUSH_AT, duration), **kw)
 
 
-def survives(scenario: Scenario) -> bool:
-    return not run(scenario)["fell"]
+def survives(scenario: Scenario, checks: bool = True) -> bool:
+    return not run(scenario, checks)["fell"]
 
 
 def bisect(ok: Callable[[float], bool], lo: float, hi: float, tol: float,
@@ -92,19 +94,22 @@ def bisect(ok: Callable[[float], bool], lo: float, hi: float, tol: float,
 
 
 def largest_short_push(zmp: str, direction: float, hi: float = 8.0, tol: float = 0.05,
-                       **kw: Any) -> float:
+                       checks: bool = True, **kw: Any) -> float:
     """Largest 0.1 s push [N s] survived (bisection on the impulse)."""
     def ok(impulse: float) -> bool:
-        return survives(stand(zmp, impulse / SHORT, direction, SHORT, total=PUSH_AT + 3.0, **kw))
+        return survives(stand(zmp, impulse / SHORT, direction, SHORT, total=PUSH_AT + 3.0, **kw),
+                        checks)
 
     return bisect(ok, 0.0, hi, tol, f"{zmp} {direction:g} deg short push [N s]")
 
 
 def largest_sustained_push(zmp: str, direction: float = 0.0, seconds: float = 1.5,
-                           hi: float = 14.0, tol: float = 0.1, **kw: Any) -> float:
+                           hi: float = 14.0, tol: float = 0.1, checks: bool = True,
+                           **kw: Any) -> float:
     """Largest force [N] survived when sustained ``seconds`` (bisection)."""
     def ok(force: float) -> bool:
-        return survives(stand(zmp, force, direction, seconds, total=PUSH_AT + seconds + 2.5, **kw))
+        return survives(stand(zmp, force, direction, seconds, total=PUSH_AT + seconds + 2.5,
+                              **kw), checks)
 
     return bisect(ok, 0.0, hi, tol, f"{zmp} sustained {seconds:g} s [N]")
 
@@ -145,6 +150,27 @@ class Timer:
         return f"{time.perf_counter() - self.t0:.0f} s"
 
 
-__all__ = ["DIRECTIONS", "NOISE", "OUT", "PUSH_AT", "SHORT", "Push", "Scenario", "Timer",
-           "bisect", "fmt", "largest_short_push", "largest_sustained_push", "log", "replace",
-           "overshoot", "run", "run_logged", "save", "stand", "survives", "table", "zmp_rms"]
+__all__ = [
+    "DIRECTIONS",
+    "NOISE",
+    "OUT",
+    "PUSH_AT",
+    "SHORT",
+    "Push",
+    "Scenario",
+    "Timer",
+    "bisect",
+    "fmt",
+    "largest_short_push",
+    "largest_sustained_push",
+    "log",
+    "overshoot",
+    "replace",
+    "run",
+    "run_logged",
+    "save",
+    "stand",
+    "survives",
+    "table",
+    "zmp_rms",
+]

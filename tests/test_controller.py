@@ -246,16 +246,27 @@ def test_controller_dq_meets_the_feet_step_exactly(robot, seed):
     # and the tick's solver agrees with the reference recursion
     ctx = TickContext()
     levels = [StackLevel(*t.compute(ctrl.kin, ctx)) for t in ctrl.tasks]
-    np.testing.assert_allclose(ctrl.info.dq, solve_recursive(levels, robot.n).dq, atol=1e-10)
+    np.testing.assert_allclose(ctrl.info.dq, _reference_in_range(robot, q, levels), atol=1e-10)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="solver: a damped direction of a higher level is left in P_k (P_k not idempotent), "
-    "so a lower *regular* level (not the identity JL level) steals it; the CoM at the stance "
-    "has σ_min ≈ 0.034 m/rad < ε = 0.04 and is damped. Remove this marker once P_k is built "
-    "with the undamped pseudo-inverse.",
-)
+def _reference_in_range(robot, q, levels):
+    """The reference recursion, with joints the step would drive out of range held at their
+    limit by a top level (what the controller does), written independently with
+    ``solve_recursive``."""
+    dq = solve_recursive(levels, robot.n).dq
+    locked = np.zeros(robot.n, dtype=bool)
+    for _ in range(3):
+        target = q + dq
+        over = locked | (target < robot.lower) | (target > robot.upper)
+        if np.array_equal(over, locked):
+            break
+        locked = over
+        idx = np.flatnonzero(locked)
+        lock = StackLevel(np.eye(robot.n)[idx], np.clip(target, robot.lower, robot.upper)[idx] - q[idx])
+        dq = solve_recursive([lock, *levels], robot.n).dq
+    return dq
+
+
 def test_a_lower_posture_task_does_not_change_the_com_step_at_the_stance(robot):
     q = robot.posture()
     kin = Kinematics(robot)
@@ -286,7 +297,9 @@ def _run_conflict(robot, order: str, ticks: int = 2000):
     _, p_hand0 = ctrl.kin.frame_pose(HAND)
     p_hand0 = p_hand0.copy()
     for k in range(ticks):
-        com.set_target(c0 + np.array([0.0, 0.0, min(k / 500, 1.0) * 0.08]))  # 8 cm up: out of reach
+        # 4 cm up: out of reach with the hand held, and slow enough that no joint runs at its
+        # speed limit (which would scale down the hand's corrections too)
+        com.set_target(c0 + np.array([0.0, 0.0, min(k / 500, 1.0) * 0.04]))
         q = ctrl.step(k * DT, q).copy()
     _, p_hand = ctrl.kin.frame_pose(HAND)
     return np.linalg.norm(com.error), np.linalg.norm(p_hand - p_hand0), np.linalg.norm(hand.error)
@@ -444,10 +457,10 @@ def test_commands_respect_joint_range_and_speed(robot, seed, noise):
         assert np.all(np.isfinite(q_ref))
         assert np.all(q_ref >= robot.lower) and np.all(q_ref <= robot.upper)
         assert np.all(np.abs(q_ref - prev) <= max_step(robot) + 1e-12)
-        saturated += ctrl.info.saturated
+        saturated += ctrl.info.saturated + ctrl.info.range_locked + (ctrl.info.speed_scale < 1.0)
         prev = q_ref
         q = q_ref + rng.normal(0.0, noise, robot.n)  # servo error: measured ≠ commanded
-    assert saturated > 0  # the limits were exercised
+    assert saturated > 0  # the limits were exercised (range locks, clamps or speed scaling)
 
 
 def test_command_is_built_from_the_measured_posture(robot):
@@ -512,7 +525,8 @@ def test_zmp_integral_moves_the_com_back_under_a_forward_zmp(robot):
     kv = 0: on a kinematic loop (perfect servos) the CoM velocity damping is unstable, see
     ``test_velocity_damping_needs_a_lagging_plant``.
     """
-    ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": 0.0, "ell_max": 0.01}, literal=True)
+    ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": 0.0, "ki": 5.0, "ell_max": 0.01},
+                       literal=True)
     q = robot.posture()
     ctrl.reset(q)
     com = ctrl.task("com")
@@ -532,7 +546,10 @@ def test_velocity_damping_needs_a_lagging_plant(robot):
     stable; the default kv = 0.8 s (≈ 94) is not: it needs the servo and body lag of a real
     robot or a dynamic simulation."""
     def run(kv):
-        ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": kv}, literal=True)
+        # observer_hz=None: the encoder-noise switch would read the kinematic loop's jumps of
+        # the CoM from one tick to the next as noise and hand the damping to its observer
+        ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": kv, "observer_hz": None},
+                           literal=True)
         q = robot.posture()
         ctrl.reset(q)
         ctrl.task("com").set_target(ctrl.task("com").desired + np.array([0.002, 0.0, 0.0]))
@@ -602,16 +619,16 @@ def _conflict_with_change(robot, change, blend, lift, ticks=1500, t_change=1000)
 
 
 def test_move_task_blends_without_a_jump(robot):
-    _, base, _ = _conflict_with_change(robot, None, 0.0, lift=0.08)
-    ctrl, jumps, blending = _conflict_with_change(robot, "move", 0.2, lift=0.08)
-    _, jumps_hard, _ = _conflict_with_change(robot, "move", 0.0, lift=0.08)
-    window = slice(1000, 1300)
+    ctrl, jumps, blending = _conflict_with_change(robot, "move", 0.2, lift=0.025)
+    _, jumps_hard, _ = _conflict_with_change(robot, "move", 0.0, lift=0.025)
+    window = slice(999, 1300)
     assert [t.name for t in ctrl.tasks] == ["feet", "com", "hand", "joint_limits"]
-    # moved below the CoM, the hand gives way: the arm moves a little faster than before, but
-    # the command's per-tick change stays smooth; without the blend it jumps to the rate limit
-    assert jumps[window].max() <= 1.5 * base[window].max()
-    assert np.abs(np.diff(jumps))[999:1300].max() < 5e-5
-    assert jumps_hard[window].max() > 5 * jumps[window].max()
+    # moved below the CoM, the hand gives way to it: with the blend the command's per-tick
+    # change grows smoothly; without it, it jumps at once (to the rate limit)
+    smooth = np.abs(np.diff(jumps))[window].max()
+    assert smooth < 5e-5
+    assert np.abs(np.diff(jumps_hard))[window].max() > 20 * smooth
+    assert jumps_hard[1000] >= max_step(robot).max() - 1e-12
     assert blending[1000:1199].all() and not blending[1201:].any() and not blending[:1000].any()
 
 
@@ -697,3 +714,41 @@ def test_squat_reference_bad_parameters_raise(kwargs):
     args = {"start": [0.0, 0.0, 0.3]} | kwargs
     with pytest.raises(InvalidReference):
         SquatReference(**args)
+
+
+# ----- start from a held command ---------------------------------------------------------
+def test_reset_with_the_held_command_starts_from_it_and_fades_the_offset(robot):
+    """A robot that settled under a fixed command sags below it. reset(q, q_command=held):
+    the first q_ref is the held command (no drop to the sagged posture), then the offset to the
+    controller's own command fades with a smoothstep over start_blend."""
+    held = robot.posture()
+    q = held - 0.01 * np.sign(robot.servo_stiffness) * np.linspace(-1.0, 1.0, robot.n)  # "sag"
+    q = np.clip(q, robot.lower, robot.upper)
+    # (align_to_support=None: the CoM target then stays put, so with q held fixed the
+    # controller's own command is constant and the fade shows alone)
+    free = paper_stack(robot, zmp="off", align_to_support=None)
+    free.reset(q)
+    own = np.array([free.step(k * DT, q).copy() for k in range(1300)])
+    faded = paper_stack(robot, zmp="off", align_to_support=None)
+    faded.reset(q, q_command=held, start_blend=1.0)
+    cmds = np.array([faded.step(k * DT, q).copy() for k in range(1300)])
+    np.testing.assert_allclose(cmds[0], held, atol=1e-12)
+    assert np.abs(own[0] - held).max() > 0.005  # without it, the first command drops
+    # (own reaches its steady command within a few ticks: its first steps are rate-limited
+    # from the sagged posture; the offset is taken against the unlimited command q + Δq)
+    np.testing.assert_allclose(own[100], own[-1], atol=1e-12)
+    offset = held - own[-1]
+    for k, s in ((250, 0.25), (500, 0.5), (750, 0.75)):
+        w = 1.0 - s * s * (3.0 - 2.0 * s)
+        np.testing.assert_allclose(cmds[k] - own[k], w * offset, atol=1e-9)
+    np.testing.assert_allclose(cmds[1000:], own[1000:], atol=1e-12)  # faded out
+    # continuous: a smoothstep's slope is at most 1.5 / T, so ≤ 1.5 |offset| dt / T per tick
+    assert np.abs(np.diff(cmds, axis=0)).max() <= 1.5 * np.abs(offset).max() * DT / 1.0 + 1e-9
+
+
+def test_reset_with_the_held_command_rejects_bad_input(robot):
+    ctrl = paper_stack(robot, zmp="off")
+    with pytest.raises(InvalidConfiguration):
+        ctrl.reset(robot.posture(), q_command=robot.posture()[:3])
+    with pytest.raises(InvalidConfiguration, match="start_blend"):
+        ctrl.reset(robot.posture(), q_command=robot.posture(), start_blend=-1.0)

@@ -22,7 +22,15 @@ from wbc.controller.zmp_regulation import VelocityDampingIntegral
 from wbc.model import Kinematics
 from wbc.sensing.filters import FilteredDerivative
 from wbc.sensing.zmp import HOAP3_SENSOR_XY, ZmpEstimator
-from wbc.tasks import FrameTask
+from wbc.solver import RecursiveSolver, StackLevel, solve_recursive
+from wbc.tasks import (
+    ComTask,
+    FrameTask,
+    JointLimitTask,
+    PostureTask,
+    RelativeFootPoseTask,
+    TickContext,
+)
 
 pytestmark = pytest.mark.skipif(
     not kernels.ENABLED, reason="compiled kernels off (numba missing or WBC_NO_JIT set)"
@@ -110,6 +118,38 @@ def test_commands_match_across_a_stack_change(robot, recording):
 
 
 # ----- the pieces ------------------------------------------------------------------------------
+
+
+def test_solver_kernel_with_a_damped_com_keeps_exact_projectors(robot):
+    """The stance stack feet ≻ CoM ≻ posture ≻ hand ≻ joint limits with the generic damping
+    (the CoM's projected σ_min ≈ 0.021 < ε = 0.04: damped): the compiled solver gives the
+    reference Δq to 1e-10, the pseudo-inverses it stacks are the exact ones (P = I − J̃^†ᵀ J̃
+    idempotent, J_CoM P = 0), and the lower levels leave the CoM step unchanged."""
+    q = robot.posture()
+    kin = Kinematics(robot)
+    kin.update(q)
+    posture = PostureTask(robot, gain=0.1)
+    hand = FrameTask("l_hand_tip", "position", name="hand")
+    tasks = [RelativeFootPoseTask(), ComTask(), posture, hand, JointLimitTask(robot)]
+    for t in tasks:
+        t.reset(kin)
+    posture.set_target(q + 0.05)
+    hand.set_target(kin.frame_pose("l_hand_tip")[1] + np.array([0.02, -0.01, 0.03]))
+    ctx = TickContext()
+    levels = [StackLevel(*t.compute(kin, ctx)) for t in tasks]
+    ref = solve_recursive(levels, robot.n)
+    J_com = kin.com_jacobian()
+    fast = RecursiveSolver(robot.n, jit=True)
+    dq = fast.solve(levels)
+    np.testing.assert_allclose(dq, ref.dq, atol=TOL, rtol=0)
+    np.testing.assert_allclose(J_com @ dq, J_com @ ref.dq_levels[1], atol=1e-9)
+    rows = sum(lv.jacobian.shape[0] for lv in levels[:-1])
+    P = np.eye(robot.n) - fast._Jpt[:rows].T @ fast._Jt[:rows]
+    np.testing.assert_allclose(P @ P, P, atol=1e-9)
+    np.testing.assert_allclose(J_com @ P, 0.0, atol=1e-9)
+    with kernels.disabled():
+        np.testing.assert_allclose(RecursiveSolver(robot.n).solve(levels), ref.dq, atol=TOL,
+                                   rtol=0)
 
 
 def test_log3_matches_pinocchio_everywhere():

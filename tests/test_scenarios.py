@@ -52,7 +52,9 @@ def test_short_squat_tracks_the_com_height():
         Scenario("squat", duration=2.0, amplitude=0.01, frequency=0.5), None, progress=False
     )
     assert not summary["fell"]
-    assert summary["com_err_rms_m"] < 0.01
+    # sag compensation, CoM feedforward lead and posture tasks: well under a millimetre
+    assert summary["com_err_rms_m"] < 0.002
+    assert summary["feet_pos_err_max_m"] < 0.001 and summary["feet_ori_err_max_rad"] < 0.01
     assert summary["limit_violations"] == 0
 
 
@@ -74,3 +76,24 @@ def test_bad_scenarios_are_refused(field, value, message):
     setattr(scenario, field, value)
     with pytest.raises(ScenarioError, match=message):
         scenario.validate()
+
+
+def test_the_default_regulator_behaves_with_sensor_noise():
+    """Force noise 0.3 N and encoder noise 0.5 mrad, raw readings to the controller (checks off:
+    the safety supervisor would otherwise filter them): the damping switches to its observer,
+    the ZMP stays within a couple of millimetres and settles after a 1 N s push. With the
+    plain filtered derivative (observer_hz=None) the encoder noise goes into the command."""
+    def run(force, **gains):
+        return run_scenario(
+            Scenario("stand", duration=2.5, push=Push(force, 0.0, 1.0, 0.1), force_noise=0.3,
+                     encoder_noise=0.0005, zmp_gains=gains),
+            None, progress=False, checks=False,
+        )
+
+    pushed = run(10.0)
+    assert not pushed["fell"]
+    assert pushed["zmp_recovery_time_s"] is not None and pushed["zmp_recovery_time_s"] < 1.0
+    quiet = run(0.0)
+    assert quiet["zmp_err_rms_m"] < 0.0025  # ≈ 1.5 mm, start included (0.7 mm: sensor noise)
+    raw = run(0.0, observer_hz=None)
+    assert raw["zmp_err_rms_m"] > 3 * quiet["zmp_err_rms_m"]

@@ -198,6 +198,35 @@ def test_damped_pinv_scale_invariance_for_extreme_values() -> None:
     assert np.all(damped_pinv(J * 1e-200) == 0.0)  # below rank_tol: treated as zero
 
 
+@pytest.mark.parametrize("scale", [1.0, 1e200, 1e-120])
+def test_pinv_pair_damped_and_exact(scale: float) -> None:
+    """The solver's pair from one decomposition: the damped pseudo-inverse (the step) and the
+    exact, rank-thresholded one (the projector: J^†J idempotent even for a damped J)."""
+    from wbc.solver.pseudoinverse import _pinv_pair_t
+
+    rng = np.random.default_rng(7)
+    sigmas = np.array([0.9, 0.2, 0.03, 0.004, 0.0])
+    J = matrix_with_singular_values(rng, sigmas)[0] * scale
+    tol = 1e-10 * float(np.abs(J).max())
+    damped_t, exact_t = _pinv_pair_t(J, float(np.abs(J).max()), DEFAULT_DAMPING * scale,
+                                     DEFAULT_THRESHOLD * scale, tol)
+    np.testing.assert_allclose(damped_t.T, damped_pinv(J, DEFAULT_DAMPING * scale,
+                                                       DEFAULT_THRESHOLD * scale, tol),
+                               rtol=1e-12, atol=1e-12 / scale)
+    np.testing.assert_allclose(exact_t.T, damped_pinv(J, 0.0, 0.0, tol), rtol=1e-12,
+                               atol=1e-12 / scale)
+    np.testing.assert_allclose(exact_t.T * scale, np.linalg.pinv(J / scale, rcond=1e-10),
+                               rtol=1e-7, atol=1e-9)
+    P = exact_t.T @ J
+    np.testing.assert_allclose(P @ P, P, atol=1e-10)
+    assert np.trace(P) == pytest.approx(4.0, abs=1e-9)
+    assert np.trace(damped_t.T @ J) < 3.5  # the damped one removes the weak directions partly
+    J_reg = rng.normal(size=(3, N)) * scale  # nothing damped: one array for both
+    a, b = _pinv_pair_t(J_reg, float(np.abs(J_reg).max()), DEFAULT_DAMPING * scale,
+                        DEFAULT_THRESHOLD * scale, 1e-10 * float(np.abs(J_reg).max()))
+    assert a is b
+
+
 def test_damped_pinv_bad_input() -> None:
     J = np.ones((2, 3))
     with pytest.raises(InvalidGain, match="damping"):
@@ -265,6 +294,122 @@ def test_projectors_symmetric_idempotent_and_annihilate(seed: int) -> None:
         assert np.trace(P) == pytest.approx(N - rows, abs=1e-9)
         for i in range(k + 1):
             np.testing.assert_allclose(levels[i].jacobian @ P, 0.0, atol=TOL)
+
+
+SIGMA_PATTERNS = {
+    "one_damped": [1.0, 0.5, 0.02],
+    "at_threshold": [0.3, DEFAULT_THRESHOLD, DEFAULT_THRESHOLD * (1 - 1e-9)],
+    "all_damped": [0.035, 0.02, 0.005],
+    "near_singular": [0.8, 0.1, 1e-6],
+    "below_rank_tol": [0.8, 0.03, 1e-12],
+    "hoap3_com": [0.34, 0.29, 0.034],
+}
+
+
+@pytest.mark.parametrize("pattern", list(SIGMA_PATTERNS), ids=list(SIGMA_PATTERNS))
+@pytest.mark.parametrize("seed", range(3))
+def test_projectors_exact_in_the_damping_zone(pattern: str, seed: int) -> None:
+    """Whatever the singular values of the levels (damped, at ε, near or below the rank
+    threshold), every P_k is an orthogonal projector: symmetric, idempotent, J_i P_k = 0 for
+    i ≤ k (up to the directions at or below the rank threshold, left in P_k), trace = n − rank."""
+    rng = np.random.default_rng(1000 + seed)
+    J1 = matrix_with_singular_values(rng, np.array(SIGMA_PATTERNS[pattern]))[0]
+    levels = [StackLevel(J1, rng.normal(size=3))]
+    levels += random_stack(rng, 2, near_singular=True, rank_deficient=bool(seed % 2))
+    levels.append(StackLevel(rng.normal(size=(4, N)), rng.normal(size=4)))
+    levels.append(StackLevel(None, rng.normal(size=N)))
+    res = solve_recursive(levels, N, return_projectors=True)
+    assert res.projectors is not None
+    for k, P in enumerate(res.projectors[:-1]):
+        np.testing.assert_allclose(P, P.T, atol=TOL)
+        np.testing.assert_allclose(P @ P, P, atol=TOL)
+        J_all = np.vstack([lv.jacobian for lv in levels[: k + 1]])
+        sv = np.linalg.svd(J_all, compute_uv=False)
+        rank = int((sv > 1e-9).sum())
+        assert np.trace(P) == pytest.approx(N - rank, abs=1e-8)
+        eig = np.linalg.eigvalsh(P)
+        assert np.all((np.abs(eig) < 1e-9) | (np.abs(eig - 1) < 1e-9))
+        for i in range(k + 1):
+            np.testing.assert_allclose(levels[i].jacobian @ P, 0.0, atol=TOL)
+
+
+def _damped_projector_solve(levels: list[StackLevel]) -> np.ndarray:
+    """The old recursion (P_k built with the damped pseudo-inverse): the defect, for contrast."""
+    P, dq = np.eye(N), np.zeros(N)
+    for J, e in levels:
+        if J is None:
+            dq = dq + P @ (e - dq)
+            continue
+        Jt_pinv = damped_pinv(J @ P)
+        dq = dq + Jt_pinv @ (e - J @ dq)
+        P = P - Jt_pinv @ J @ P
+    return dq
+
+
+@pytest.mark.parametrize("jit", [*JIT, pytest.param(None, id="reference")])
+@pytest.mark.parametrize("seed", range(5))
+def test_lower_task_cannot_change_a_damped_higher_task(seed: int, jit: bool | None) -> None:
+    """A higher task with a direction in the damping zone (σ = 0.02 < ε): lower regular tasks
+    (own Jacobians, 6 and 4 rows) and the identity level leave J_1 Δq unchanged to first order,
+    in the damped direction too; the damped direction gets exactly g(σ)·σ of its error. With
+    the old damped projector the lower tasks moved it by O(1) of its error."""
+    rng = np.random.default_rng(1100 + seed)
+    sigmas = np.array([1.0, 0.3, 0.02])
+    J1, U, _ = matrix_with_singular_values(rng, sigmas)
+    e1 = rng.normal(size=3)
+    levels = [
+        StackLevel(J1, e1),
+        StackLevel(rng.normal(size=(6, N)), 10 * rng.normal(size=6)),
+        StackLevel(rng.normal(size=(4, N)), 10 * rng.normal(size=4)),
+        StackLevel(None, rng.normal(size=N)),
+    ]
+    u = U[:, -1]  # the damped direction, in task space
+    target = float(damped_gain(0.02) * 0.02) * (u @ e1)  # what the damped level itself gives
+    res = solve_recursive(levels, N)
+    for k in range(len(levels)):
+        np.testing.assert_allclose(J1 @ res.dq_levels[k], J1 @ res.dq_levels[0], atol=TOL)
+    assert u @ J1 @ res.dq_levels[0] == pytest.approx(target, abs=TOL)
+    np.testing.assert_allclose(J1 @ res.dq, e1 - (u @ e1 - target) * u, atol=TOL)
+    if jit is not None:
+        dq = RecursiveSolver(N, jit=jit).solve(levels)
+        np.testing.assert_allclose(dq, res.dq, atol=1e-10, rtol=0)
+        assert u @ J1 @ dq == pytest.approx(target, abs=TOL)
+    old = _damped_projector_solve(levels)
+    assert abs(u @ J1 @ old - target) > 0.05 * abs(u @ e1)  # the defect this guards against
+
+
+@pytest.mark.parametrize("sigma_min", [DEFAULT_THRESHOLD, 0.02, 1e-3, 1e-6, 1e-12, 0.0])
+def test_step_bounded_when_a_higher_task_goes_singular(sigma_min: float) -> None:
+    """Driving the highest task through a singularity (σ_min from ε to 0): each level's step
+    stays within max_gain·‖e_k − J_k Δq_{k−1}‖ (the damped pseudo-inverse still makes the step),
+    the identity level's within ‖e − Δq‖ (‖P‖ ≤ 1), so Δq stays bounded whatever σ_min; the
+    plain pseudo-inverse would ask for ‖e‖/σ_min."""
+    rng = np.random.default_rng(1200)
+    bound = max_gain(DEFAULT_DAMPING, DEFAULT_THRESHOLD)
+    J1 = matrix_with_singular_values(rng, np.array([0.3, 0.1, sigma_min]))[0]
+    J2 = rng.normal(size=(6, N)) * 0.1
+    J2[0] = J1[2] + 1e-3 * rng.normal(size=N)  # nearly inside the higher task: damped too
+    levels = [
+        StackLevel(J1, 0.01 * rng.normal(size=3)),
+        StackLevel(J2, 0.01 * rng.normal(size=6)),
+        StackLevel(0.1 * rng.normal(size=(3, N)), 0.01 * rng.normal(size=3)),
+        StackLevel(None, 0.01 * rng.normal(size=N)),
+    ]
+    res = solve_recursive(levels, N)
+    prev = np.zeros(N)
+    total = 0.0
+    for (J, e), dq in zip(levels, res.dq_levels, strict=True):
+        step = np.linalg.norm(dq - prev)
+        r = np.linalg.norm(e - (prev if J is None else J @ prev))
+        limit = r if J is None else bound * r
+        assert step <= limit * (1 + 1e-9) + 1e-15
+        total += limit
+        prev = dq
+    assert np.linalg.norm(res.dq) <= total
+    assert np.linalg.norm(res.dq) < 3.0  # rad, for errors of ≈ 1 cm
+    for jit in (True, False):
+        np.testing.assert_allclose(RecursiveSolver(N, jit=jit).solve(levels), res.dq,
+                                   atol=1e-10, rtol=0)
 
 
 def test_conflicting_identical_tasks() -> None:
@@ -359,8 +504,9 @@ def test_identity_level_after_tasks() -> None:
 
 @pytest.mark.parametrize("seed", range(5))
 def test_reference_follows_the_recursion_when_damped(seed: int) -> None:
-    """Step by step, with damping active (P_k then not idempotent): Δq_k, P_k and the identity
-    level follow exactly the formulas of method.md, P_{k-1}(e − Δq_{k-1}) included."""
+    """Step by step, with damping active: Δq_k steps with the damped pseudo-inverse, P_k is
+    built with the exact one (Chiaverini), and the identity level follows method.md,
+    P_{k-1}(e − Δq_{k-1}) included."""
     rng = np.random.default_rng(700 + seed)
     levels = random_stack(rng, 3, near_singular=True, identity_last=True)
     res = solve_recursive(levels, N, return_projectors=True)
@@ -370,12 +516,15 @@ def test_reference_follows_the_recursion_when_damped(seed: int) -> None:
         if J is None:
             dq = dq + P @ (e - dq)
         else:
-            Jt_pinv = damped_pinv(J @ P)
+            Jt = J @ P
+            Jt_pinv = damped_pinv(Jt)
+            Jt_exact = np.linalg.pinv(Jt, rcond=1e-10)
+            assert np.abs(Jt_pinv - Jt_exact).max() > 1e-3  # damping is active at this level
             dq = dq + Jt_pinv @ (e - J @ dq)
-            P = P - Jt_pinv @ J @ P
-            np.testing.assert_allclose(res.projectors[k], P, atol=1e-12)
-            assert np.abs(P @ P - P).max() > 1e-6  # damping is active
-        np.testing.assert_allclose(res.dq_levels[k], dq, atol=1e-12)
+            P = P - Jt_exact @ Jt
+            np.testing.assert_allclose(res.projectors[k], P, atol=1e-10)
+            np.testing.assert_allclose(P @ P, P, atol=1e-10)  # exact even though damped
+        np.testing.assert_allclose(res.dq_levels[k], dq, atol=1e-10)
     np.testing.assert_allclose(RecursiveSolver(N).solve(levels), res.dq,
                                atol=1e-8 * max(1.0, np.abs(res.dq).max()), rtol=0)
 
@@ -418,9 +567,9 @@ def test_fast_solver_matches_reference_in_damping_zone(seed: int, jit: bool) -> 
     """Every Jacobian has a singular value in (0, ε): agreement to 1e-8 relative to
     max(1, ‖Δq‖∞). 1e-10 is not to be had here: an error δ in Δq_{k-1} comes out of level k as
     J̃_k⁺ J_k δ, up to ‖J̃⁺‖‖J‖ ≈ 29·7 ≈ 200 times larger, so the round-off of the two product
-    orders (≈ 1e-14) grows to ≈ 1e-9 over 5 levels (measured worst over 1000 stacks per depth:
-    2e-11, 3e-10, 7e-10, 1.2e-9 relative for 2-5 levels; 3e-12 absolute for the stacks of the
-    test above, where damping is inactive)."""
+    orders (≈ 1e-14) grows to ≈ 1e-9 over 5 levels (measured worst over 1000 stacks per depth,
+    exact projectors: 5e-11, 1e-10, 2.5e-10, 2.5e-10 relative for 2-5 levels; 3e-13 absolute for
+    the stacks of the test above, where damping is inactive)."""
     rng = np.random.default_rng(800 + seed)
     levels = random_stack(
         rng,
@@ -445,6 +594,26 @@ def test_fast_solver_matches_reference_with_other_damping(
         levels = random_stack(rng, int(rng.integers(2, 6)), identity_last=True)
         ref = solve_recursive(levels, N, damping=damping, threshold=threshold).dq
         np.testing.assert_allclose(solver.solve(levels), ref, atol=1e-10, rtol=0)
+
+
+@pytest.mark.parametrize("jit", JIT)
+def test_fast_solver_matches_reference_with_damped_single_rows(jit: bool) -> None:
+    """One-row levels inside the damping zone (‖row‖ = σ < ε), between regular ones: the
+    compiled path's damped step and exact projector for m = 1, 1e-10."""
+    rng = np.random.default_rng(16)
+    solver = RecursiveSolver(N, max_rows=2, jit=jit)
+    for _ in range(6):
+        levels = []
+        for m in (1, 4, 1, 1, 3):
+            J = rng.normal(size=(m, N))
+            if m == 1:
+                J *= rng.uniform(0.002, 0.035) / np.linalg.norm(J)
+            levels.append(StackLevel(J, 0.01 * rng.normal(size=m)))
+        levels.append(StackLevel(None, 0.01 * rng.normal(size=N)))
+        ref = solve_recursive(levels, N, return_projectors=True)
+        np.testing.assert_allclose(solver.solve(levels), ref.dq, atol=1e-10, rtol=0)
+        P = ref.projectors[-2]
+        np.testing.assert_allclose(P @ P, P, atol=1e-10)
 
 
 @pytest.mark.parametrize("jit", JIT)

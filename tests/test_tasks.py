@@ -498,3 +498,53 @@ def test_status_names_task_and_unit(robot):
     task.compute(kin, TickContext())
     line = task.status()
     assert "com" in line and "dim 3" in line and "1.000e-02 m" in line
+
+
+# ----- CoM task: feedforward lead and the support-centre target --------------------------
+def test_com_lead_feeds_the_reference_velocity_over_dt_plus_lead(robot):
+    kin = kinematics(robot, near_stance(robot, 2))
+    v = np.array([0.01, -0.02, 0.05])
+    for lead in (0.0, 0.04):
+        com = ComTask(lead=lead)
+        com.set_target(kin.com(), velocity=v)
+        _, e = com.compute(kin, TickContext(dt=DT))
+        np.testing.assert_allclose(e, v * (DT + lead), atol=1e-15)
+    with pytest.raises(InvalidGain):
+        ComTask(lead=-0.01)
+
+
+def test_com_target_moves_onto_the_support_centre_and_stays(robot):
+    kin = kinematics(robot, robot.posture())
+    com = ComTask(align_to_support=0.5)
+    com.reset(kin)
+    c0 = com.desired.copy()
+    centre = com.support_centre(kin)
+    p_l, p_r = kin.sole_pose("left")[1][:2], kin.sole_pose("right")[1][:2]
+    # the closest point of the segment between the sole centres
+    d = p_l - p_r
+    assert abs((centre - p_r) @ np.array([-d[1], d[0]])) < 1e-12
+    assert np.linalg.norm(centre - c0[:2]) > 5e-4  # the stance CoM is off it
+    targets = []
+    for k in range(800):
+        com.compute(kin, TickContext(t=k * DT, dt=DT))
+        targets.append(com.desired.copy())
+    targets = np.array(targets)
+    for k, s in ((0, 0.0), (250, 0.5), (125, 0.25)):
+        w = s * s * (3.0 - 2.0 * s)
+        np.testing.assert_allclose(targets[k, :2], c0[:2] + w * (centre - c0[:2]), atol=1e-12)
+    np.testing.assert_allclose(targets[500:, :2], np.tile(centre, (300, 1)), atol=1e-12)
+    np.testing.assert_allclose(targets[:, 2], c0[2])  # height untouched
+    # on top of a reference that rewrites the target every tick
+    moving = ComTask(align_to_support=0.2)
+    moving.reset(kin)
+    moving.reference = lambda t: (c0 + np.array([0.0, 0.0, -0.01 * t]), np.zeros(3))
+    for k in range(400):
+        moving.compute(kin, TickContext(t=k * DT, dt=DT))
+    np.testing.assert_allclose(moving.desired[:2], centre, atol=1e-12)
+    assert moving.desired[2] == pytest.approx(c0[2] - 0.01 * 399 * DT)
+    # None (default): the target stays where it was captured
+    plain = ComTask()
+    plain.reset(kin)
+    for k in range(10):
+        plain.compute(kin, TickContext(t=k * DT, dt=DT))
+    np.testing.assert_array_equal(plain.desired, c0)

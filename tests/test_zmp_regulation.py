@@ -17,8 +17,9 @@ from wbc.controller import (
     ZmpRegulator,
     make_regulator,
 )
+from wbc.controller.zmp_regulation import ComVelocityObserver, _NoiseMeter
 from wbc.exceptions import InvalidGain
-from wbc.sensing import HOAP3_SENSOR_XY, ZmpEstimator, ZmpMeasurement, lowpass_alpha
+from wbc.sensing import HOAP3_SENSOR_XY, FilteredDerivative, ZmpEstimator, ZmpMeasurement, lowpass_alpha
 
 DT = 0.001
 X_SENSOR = 0.0415  # fore-aft sensor offset [m] (docs/conventions.md)
@@ -189,7 +190,7 @@ def test_damping_and_integral_add_up(estimator):
 
 
 def test_damping_reset_clears_filter_and_integral(estimator):
-    reg = VelocityDampingIntegral(dt=DT)
+    reg = VelocityDampingIntegral(ki=5.0, dt=DT)
     m = front_heavy(estimator, 0.01)
     for k in range(200):
         reg.update(m, np.array([0.001 * k, 0.0, 0.3]), DT)
@@ -251,3 +252,122 @@ def test_make_regulator_unknown_name_lists_the_choices():
         make_regulator("pid")
     with pytest.raises(TypeError):
         make_regulator("damping", kp=1.0)  # a PaperPD gain is not a damping gain
+
+
+# ----- encoder noise: the CoM velocity observer and the noise switch ---------------------
+def _pendulum(seconds: float = 3.0, height: float = 0.3, seed: int = 0):
+    """A linear-inverted-pendulum sway c(t) with the ZMP p(t) that drives it (c̈ = ω²(c − p)),
+    and the weighted ZMP error ε = −p (sole centre at 0)."""
+    w2 = 9.81 / height
+    n = int(seconds / DT)
+    t = np.arange(n) * DT
+    c = np.zeros((n, 2))
+    c[:, 0] = 0.004 * np.sin(2 * np.pi * 1.2 * t)
+    c[:, 1] = 0.002 * np.sin(2 * np.pi * 0.7 * t + 0.3)
+    acc = np.zeros_like(c)
+    acc[:, 0] = -(2 * np.pi * 1.2) ** 2 * c[:, 0]
+    acc[:, 1] = -(2 * np.pi * 0.7) ** 2 * c[:, 1]
+    p = c - acc / w2
+    vel = np.zeros_like(c)
+    vel[:, 0] = 0.004 * 2 * np.pi * 1.2 * np.cos(2 * np.pi * 1.2 * t)
+    vel[:, 1] = 0.002 * 2 * np.pi * 0.7 * np.cos(2 * np.pi * 0.7 * t + 0.3)
+    return t, c, -p, vel, height
+
+
+def test_observer_velocity_beats_the_filtered_derivative_under_encoder_noise():
+    t, c, eps, vel, h = _pendulum()
+    rng = np.random.default_rng(1)
+    noisy = c + rng.normal(0.0, 1.5e-4, c.shape)  # ≈ 0.5 mrad encoders on a 0.3 m lever
+    late = t > 1.0
+
+    def noise_in(make, signal):  # the part of the velocity estimate due to the noise alone
+        f, g = make(), make()
+        a = np.array([f(g_, x, e) for g_, x, e in zip([f] * len(t), signal, eps)])
+        b = np.array([g(g, x, e) for x, e in zip(c, eps)])
+        return np.sqrt(np.mean((a[late] - b[late]) ** 2))
+
+    def derivative():
+        d = FilteredDerivative(20.0, DT, 2)
+        return lambda _, x, e: d.update(x).copy()
+
+    def observer(model):
+        def make():
+            o = ComVelocityObserver(2.0, DT, zmp_model=model)
+            return lambda _, x, e: o.update(np.array([*x, h]), e, DT).copy()
+        return make
+
+    raw = noise_in(derivative, noisy)
+    assert raw > 0.01  # ≈ 20 mm/s: the 20 Hz derivative of 0.15 mm of noise
+    assert noise_in(observer(False), noisy) < raw / 10
+    assert noise_in(observer(True), noisy) < raw / 10
+    # noise-free: with the model term it stays close (no lag from the low cut-off) ...
+    obs = ComVelocityObserver(2.0, DT, zmp_model=True)
+    clean = np.array([obs.update(np.array([*x, h]), e, DT).copy() for x, e in zip(c, eps)])
+    assert np.abs(clean[late] - vel[late]).max() < 1e-3
+    # ... without it the 1.2 Hz sway is followed with the lag of a 2 Hz filter
+    obs = ComVelocityObserver(2.0, DT)
+    lagging = np.array([obs.update(np.array([*x, h]), e, DT).copy() for x, e in zip(c, eps)])
+    assert 1e-3 < np.abs(lagging[late] - vel[late]).max() < 0.03
+
+
+def _feet_for_zmp(zmp_xy, total: float = 40.0):
+    """Both feet's sensor forces with each foot's ZMP at ``zmp_xy`` [m] (its own frame)."""
+    s = HOAP3_SENSOR_XY
+    A = np.vstack([np.ones(len(s)), s.T])
+    f = np.linalg.lstsq(A, total * np.array([1.0, *zmp_xy]), rcond=None)[0]
+    return f, f.copy()
+
+
+def test_noise_switch_hands_the_damping_to_the_observer_only_with_encoder_noise():
+    t, c, eps, _, h = _pendulum()
+    rng = np.random.default_rng(2)
+    noisy = c + rng.normal(0.0, 1.5e-4, c.shape)
+    estimator = ZmpEstimator(HOAP3_SENSOR_XY, HOAP3_SENSOR_XY)
+    m = front_heavy(estimator, 0.0)
+
+    _, _, eps, vel, _ = _pendulum()
+    late = t > 1.0
+
+    def run(signal, **kw):
+        reg = VelocityDampingIntegral(dt=DT, **kw)  # ki = 0: the output is −kv v̂
+        out = np.array([reg.update(m_k, np.array([*x, h]), DT).copy()
+                        for x, m_k in zip(signal, measurements)])
+        return reg, out[late]
+
+    measurements = [m] * len(t)
+    reg, out_clean = run(c)
+    assert reg.noise_weight == 0.0
+    # clean: exactly the filtered-derivative damping (the observer is not used)
+    _, out_plain = run(c, observer_hz=None)
+    np.testing.assert_array_equal(out_clean, out_plain)
+    # noisy: the switch goes to the observer (with the sway's own ZMP) and kv_noisy
+    measurements = [estimator.update(*_feet_for_zmp(-e)) for e in eps]
+    reg, out_noisy = run(noisy)
+    assert reg.noise_weight == 1.0
+    _, out_raw = run(noisy, observer_hz=None)
+    # the injection's noise (what jitters the CoM reference) drops by more than 30 times
+    assert np.std(np.diff(out_noisy, axis=0)) < np.std(np.diff(out_raw, axis=0)) / 30
+    assert np.abs(out_noisy).max() < 0.4 * 0.05  # kv_noisy · (sway velocity + margin)
+
+
+def test_noise_meter_reads_white_noise_and_ignores_motion_and_single_jumps():
+    rng = np.random.default_rng(3)
+    meter = _NoiseMeter(DT)
+    for x in rng.normal(0.0, 4e-5, (3000, 2)):  # in the switch's band (2e-5 to 6e-5 m)
+        sigma = meter.update(x)
+    assert sigma == pytest.approx(4e-5, rel=0.15)
+    meter = _NoiseMeter(DT)
+    t = np.arange(3000) * DT
+    for k in range(3000):  # a fast but smooth sway, then one 5 mm jump
+        x = np.array([0.01 * np.sin(2 * np.pi * 2 * t[k]), 0.0]) + (0.005 if k >= 2500 else 0.0)
+        sigma = meter.update(x)
+        assert sigma < VelocityDampingIntegral().noise_band[0]
+
+
+def test_observer_and_switch_bad_settings_raise():
+    with pytest.raises(InvalidGain):
+        ComVelocityObserver(0.0)
+    with pytest.raises(InvalidGain):
+        VelocityDampingIntegral(noise_band=(6e-5, 2e-5))
+    with pytest.raises(InvalidGain):
+        VelocityDampingIntegral(kv_noisy=-1.0)

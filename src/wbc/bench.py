@@ -116,12 +116,17 @@ class _Loop:
     ctrl: WholeBodyController
     robot: RobotModel
     numpy_path: bool
+    capacity: int = 0
     k: int = 0
+    recorded: int = 0
     q: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    tick_ns: list[int] = field(default_factory=list)
-    stage_ns: list[list[int]] = field(default_factory=list)
+    tick_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    stage_ns: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), dtype=np.int64))
 
     def start(self) -> None:
+        # preallocated records: nothing the garbage collector tracks survives a tick
+        self.tick_ns = np.zeros(self.capacity, dtype=np.int64)
+        self.stage_ns = np.zeros((self.capacity, len(STAGES)), dtype=np.int64)
         self.q = self.robot.posture()
         self.ctrl.reset(self.q)
         com = self.ctrl.task("com")
@@ -134,6 +139,7 @@ class _Loop:
         timings = ctrl.info.timings_ns
         q = self.q
         tick_ns, stage_ns = self.tick_ns, self.stage_ns
+        j = self.recorded
         if self.numpy_path:
             saved, kernels.ENABLED = kernels.ENABLED, False
         try:
@@ -144,15 +150,19 @@ class _Loop:
                 t1 = now()
                 q[:] = q_ref
                 if record:
-                    tick_ns.append(t1 - t0)
-                    stage_ns.append([timings[s] for s in STAGES])
+                    tick_ns[j] = t1 - t0
+                    row = stage_ns[j]
+                    for i_stage, stage in enumerate(STAGES):
+                        row[i_stage] = timings[stage]
+                    j += 1
         finally:
             if self.numpy_path:
                 kernels.ENABLED = saved
         self.k += ticks
+        self.recorded = j
 
 
-def _stats(ns: list[int]) -> dict[str, float]:
+def _stats(ns: np.ndarray) -> dict[str, float]:
     us = np.asarray(ns, dtype=float) * 1e-3
     return {
         "median": float(np.median(us)),
@@ -169,7 +179,8 @@ def time_ticks(
     """Time ``variants`` (name, stack, variant) interleaved; per name the tick and stage stats."""
     loops = []
     for name, stack, variant in variants:
-        loop = _Loop(name, make_controller(robot, stack, variant), robot, variant != "ours")
+        loop = _Loop(name, make_controller(robot, stack, variant), robot, variant != "ours",
+                     capacity=ticks)
         loop.start()
         loops.append(loop)
     for loop in loops:
@@ -184,11 +195,11 @@ def time_ticks(
             progress(f"{done}/{ticks} ticks")
     out: dict[str, dict[str, Any]] = {}
     for loop in loops:
-        stages = np.asarray(loop.stage_ns, dtype=float) * 1e-3
+        stages = loop.stage_ns[: loop.recorded] * 1e-3
         out[loop.name] = {
-            "tick_us": _stats(loop.tick_ns),
+            "tick_us": _stats(loop.tick_ns[: loop.recorded]),
             "stages_us_median": {s: float(np.median(stages[:, i])) for i, s in enumerate(STAGES)},
-            "ticks": len(loop.tick_ns),
+            "ticks": loop.recorded,
             "tasks": len(loop.ctrl.tasks),
         }
     return out

@@ -70,7 +70,7 @@ def disabled() -> Iterator[None]:
 def _njit(fn):
     if not HAVE_NUMBA:
         return fn
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+    return numba.njit(cache=True, error_model="numpy")(fn)
 
 
 # ----- SO(3) -----------------------------------------------------------------------------------
@@ -401,10 +401,31 @@ def _pinv_t_cholesky(Jt, damping, threshold, tol, Jpt, G, L):
 
 
 @_njit
-def _pinv_t(Jt, damping, threshold, tol, Jpt, G, U, W):
-    """(J̃⁺)ᵀ into Jpt (m, n) for a finite, non-extreme J̃ (m, n): ``pseudoinverse._pinv_t``
-    with c = 1 (through Cholesky when no direction is damped, else a Jacobi
-    eigen-decomposition of G = J̃ J̃ᵀ). G, U (m, m) and W (m, n) are scratch."""
+def _combine(U, G, W, out):
+    """out = U diag(G[:, 0]) W (m, n): a pseudo-inverse (transposed) from its weights."""
+    m, n = out.shape
+    for j in range(m):
+        for k in range(n):
+            out[j, k] = 0.0
+    for i in range(m):
+        w = G[i, 0]
+        if w == 0.0:
+            continue
+        for j in range(m):
+            uw = U[j, i] * w
+            if uw == 0.0:
+                continue
+            for k in range(n):
+                out[j, k] += uw * W[i, k]
+
+
+@_njit
+def _pinv_t(Jt, damping, threshold, tol, Jpt, Jpd, G, U, W):
+    """(J̃^†)ᵀ, exact, into Jpt (m, n) and (J̃⁺)ᵀ, damped, into Jpd for a finite, non-extreme
+    J̃ (m, n): ``pseudoinverse._pinv_pair_t`` with c = 1 (through Cholesky when no direction
+    is damped, else a Jacobi eigen-decomposition of G = J̃ J̃ᵀ). Returns False when no
+    direction is damped: the two are then equal and only Jpt is written. G, U (m, m) and W
+    (m, n) are scratch."""
     m, n = Jt.shape
     for i in range(m):
         for j in range(i, m):
@@ -414,7 +435,7 @@ def _pinv_t(Jt, damping, threshold, tol, Jpt, G, U, W):
             G[i, j] = s
             G[j, i] = s
     if _pinv_t_cholesky(Jt, damping, threshold, tol, Jpt, G, U):
-        return
+        return False
     _jacobi_eigenvectors(G, U)
     xmax = 0.0
     for i in range(m):  # W = Uᵀ J̃, row norms² = σ_i²
@@ -433,41 +454,43 @@ def _pinv_t(Jt, damping, threshold, tol, Jpt, G, U, W):
     floor = _SV_RTOL2 * xmax
     damped = damping > 0.0 and threshold > 0.0
     lam2 = damping * damping
-    for i in range(m):
+    any_damped = False
+    for i in range(m):  # exact weights into G[:, 0], damped ones into Jpd[:, 0] for now
         x = G[i, 0]
         w = 0.0
+        wd = 0.0
         if x > floor:
             sig = math.sqrt(x)
             if sig > tol:
                 den = x
+                if den > 0.0:
+                    w = 1.0 / den
                 if damped and sig < threshold:
                     r = sig / threshold
                     den += lam2 * (1.0 - r * r)
+                    any_damped = True
                 if den > 0.0:
-                    w = 1.0 / den
+                    wd = 1.0 / den
         G[i, 0] = w
-    for j in range(m):  # Jpt = U diag(w) W
-        for k in range(n):
-            Jpt[j, k] = 0.0
+        Jpd[i, 0] = wd
+    _combine(U, G, W, Jpt)
+    if not any_damped:
+        return False
     for i in range(m):
-        w = G[i, 0]
-        if w == 0.0:
-            continue
-        for j in range(m):
-            uw = U[j, i] * w
-            if uw == 0.0:
-                continue
-            for k in range(n):
-                Jpt[j, k] += uw * W[i, k]
+        G[i, 0] = Jpd[i, 0]
+    _combine(U, G, W, Jpd)
+    return True
 
 
 @_njit
 def solve_level(J, e, r, Jt_all, Jpt_all, dq, damping, threshold, rank_tol, work):
     """One task level of ``RecursiveSolver`` (rows r..r+m of the stacked buffers).
 
-    J̃ = J − (J [J̃_1⁺ …]) [J̃_1; …], its damped pseudo-inverse, Δq += J̃⁺ (e − J Δq).
-    ``work`` (≥ m·(2m + n + r + 1)) is scratch. Returns 0, or 1 when anything is not finite
-    or so extreme that the NumPy path would rescale (the caller then redoes the solve there).
+    J̃ = J − (J [J̃_1^† …]) [J̃_1; …]; its exact pseudo-inverse (rank-thresholded, for the
+    projectors of the lower levels) goes into the stack, its damped one only makes the step
+    Δq += J̃⁺ (e − J Δq) (see ``wbc.solver.recursive``). ``work`` (≥ m·(r + 2m + 2n) + 1) is
+    scratch. Returns 0, or 1 when anything is not finite or so extreme that the NumPy path
+    would rescale (the caller then redoes the solve there).
     """
     m, n = J.shape
     scale = 0.0
@@ -483,7 +506,7 @@ def solve_level(J, e, r, Jt_all, Jpt_all, dq, damping, threshold, rank_tol, work
     Jt = Jt_all[r : r + m]
     Jpt = Jpt_all[r : r + m]
     if r > 0:
-        A = work[: m * r].reshape((m, r))  # A = J [J̃⁺ …] (m, r)
+        A = work[: m * r].reshape((m, r))  # A = J [J̃^† …] (m, r)
         for i in range(m):
             for j in range(r):
                 s = 0.0
@@ -509,6 +532,7 @@ def solve_level(J, e, r, Jt_all, Jpt_all, dq, damping, threshold, rank_tol, work
             for k in range(n):
                 Jt[i, k] = J[i, k]
         jscale = scale
+    step = Jpt  # the damped (J̃⁺)ᵀ: the exact one unless a direction is damped
     if jscale == 0.0:
         for i in range(m):
             for k in range(n):
@@ -523,8 +547,11 @@ def solve_level(J, e, r, Jt_all, Jpt_all, dq, damping, threshold, rank_tol, work
         U = work[o : o + m * m].reshape((m, m))
         o += m * m
         W = work[o : o + m * n].reshape((m, n))
-        _pinv_t(Jt, damping, threshold, tol, Jpt, G, U, W)
-    res = work[: m]  # e − J Δq (A is no longer needed)
+        o += m * n
+        Jpd = work[o : o + m * n].reshape((m, n))
+        if _pinv_t(Jt, damping, threshold, tol, Jpt, Jpd, G, U, W):
+            step = Jpd
+    res = work[: m]  # e − J Δq (A, G are no longer needed; Jpd lies beyond them)
     for i in range(m):
         s = 0.0
         for k in range(n):
@@ -533,7 +560,7 @@ def solve_level(J, e, r, Jt_all, Jpt_all, dq, damping, threshold, rank_tol, work
     for i in range(m):
         x = res[i]
         for k in range(n):
-            dq[k] += Jpt[i, k] * x
+            dq[k] += step[i, k] * x
     for k in range(n):
         if not math.isfinite(dq[k]):
             return 1

@@ -39,7 +39,8 @@ class TickInfo:
     """Diagnostics of the last tick, overwritten in place (copy what you keep).
 
     ``timings_ns``: duration of each stage of ``STAGES`` [ns]; ``saturated``: joints whose
-    command was clamped by a position limit this tick; ``speed_scale`` (≤ 1): the factor the
+    command was clamped by a position limit this tick; ``range_locked``: joints held at their range limit by
+    the solver this tick (``_solve_in_range``); ``speed_scale`` (≤ 1): the factor the
     whole change of command was scaled by to respect the joint speeds; ``faults``: what went wrong
     (encoder NaN, solver failure), empty on a clean tick.
     """
@@ -49,6 +50,7 @@ class TickInfo:
     dq: np.ndarray = field(default_factory=lambda: np.zeros(0))
     timings_ns: dict[str, int] = field(default_factory=lambda: dict.fromkeys(STAGES, 0))
     saturated: int = 0
+    range_locked: int = 0
     speed_scale: float = 1.0
     blending: bool = False
     faults: list[str] = field(default_factory=list)
@@ -276,7 +278,7 @@ class WholeBodyController:
             levels = self._levels(self._tasks, computed)
         t2 = _now()
 
-        dq = self.solver.solve(levels)
+        dq = self._solve_in_range(arr, levels)
         info.blending = False
         if self._old_tasks is not None:
             s = (t - self._blend_start) / self._blend_duration
@@ -285,7 +287,7 @@ class WholeBodyController:
             else:
                 ramp = 0.0 if s <= 0 else s * s * (3.0 - 2.0 * s)
                 dq_new = dq.copy()
-                dq_old = self.solver.solve(self._levels(self._old_tasks, computed))
+                dq_old = self._solve_in_range(arr, self._levels(self._old_tasks, computed))
                 dq = ramp * dq_new + (1.0 - ramp) * dq_old
                 info.blending = True
         t3 = _now()
@@ -309,6 +311,33 @@ class WholeBodyController:
         timings["solve"] = t3 - t2
         timings["limits"] = t4 - t3
         return self.q_ref
+
+    def _solve_in_range(self, q: np.ndarray, levels: list) -> np.ndarray:
+        """Solve the stack; joints the step would drive past their range are held at their
+        limit by a level above all tasks, and the stack is solved again in what is left.
+
+        Clamping the step joint by joint afterwards would break the priority of the higher
+        tasks (a hand task above an out-of-reach CoM target then moves); this keeps it, and
+        costs a second solve only on ticks where a joint reaches its range.
+        """
+        dq = self.solver.solve(levels)
+        lower, upper = self.robot.lower, self.robot.upper
+        locked = None
+        for _ in range(3):
+            target = q + dq
+            over = (target < lower) | (target > upper)
+            if locked is not None:
+                over |= locked
+            if not over.any() or (locked is not None and np.array_equal(over, locked)):
+                break
+            locked = over
+            idx = np.flatnonzero(locked)
+            J_lock = np.zeros((idx.size, self.robot.n))
+            J_lock[np.arange(idx.size), idx] = 1.0
+            e_lock = np.clip(target[idx], lower[idx], upper[idx]) - q[idx]
+            dq = self.solver.solve([StackLevel(J_lock, e_lock), *levels])
+        self.info.range_locked = 0 if locked is None else int(np.count_nonzero(locked))
+        return dq
 
     def _levels(self, tasks: list[Task], computed: dict[int, StackLevel]) -> list[StackLevel]:
         levels = []

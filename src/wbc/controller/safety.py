@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from wbc.controller.controller import WholeBodyController
-from wbc.exceptions import SafetyConfigError
+from wbc.exceptions import SafetyConfigError, WbcError
 from wbc.model.robot import SIDES
 from wbc.sensing.plausibility import (
     EncoderPlausibility,
@@ -236,17 +236,18 @@ class FallDetector:
         if gyro is not None:
             w0, w1, w2 = (float(v) for v in gyro)
             if math.isfinite(w0 + w1 + w2):
-                h = self.dt  # d(up)/dt = -ω × up (a world vector seen from the rotating IMU)
+                h = self.dt * self.EVERY  # d(up)/dt = -ω × up (a world vector in the IMU frame)
                 u0, u1, u2 = (u0 - h * (w1 * u2 - w2 * u1), u1 - h * (w2 * u0 - w0 * u2),
                               u2 - h * (w0 * u1 - w1 * u0))
         if accel is not None:
             a0, a1, a2 = (float(v) for v in accel)
             n = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
             if math.isfinite(n) and 0.7 * GRAVITY < n < 1.3 * GRAVITY:
-                k = self.k / n
-                u0 += k * a0 - self.k * u0
-                u1 += k * a1 - self.k * u1
-                u2 += k * a2 - self.k * u2
+                kk = min(1.0, self.k * self.EVERY)
+                k = kk / n
+                u0 += k * a0 - kk * u0
+                u1 += k * a1 - kk * u1
+                u2 += k * a2 - kk * u2
         n = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
         if math.isfinite(n) and n > 0:
             self.up = [u0 / n, u1 / n, u2 / n]
@@ -288,12 +289,13 @@ class FallDetector:
     ) -> str | None:
         """One tick (after the controller's kinematics update); the fall reason or None.
 
-        loaded: which soles carry load, ``(left, right)`` or a callable returning it (called
-        only on the ticks that check the support polygon); None: both."""
-        self._update_up(gyro, accel)
+        Every `EVERY` ticks the IMU filter advances by ``EVERY · dt`` (the gyro held over that
+        time) and the tilt and the support polygon are checked. loaded: which soles carry load,
+        ``(left, right)`` or a callable returning it; None: from the kinematics and the IMU."""
         self._tick += 1
         if self._tick % self.EVERY:
             return None
+        self._update_up(gyro, accel)
         self._hull_age += self.EVERY
         up = self.up
         self.tilt = math.acos(max(-1.0, min(1.0, up[2])))
@@ -363,7 +365,10 @@ class SafetySupervisor:
         self.gate: RegulatorGate | None = None
         for task in controller.tasks:
             regulator = getattr(task, "regulator", None)
-            if regulator is not None and not isinstance(regulator, RegulatorGate):
+            if isinstance(regulator, RegulatorGate):  # a second supervisor on this controller
+                self.gate = regulator
+                break
+            if regulator is not None:
                 self.gate = RegulatorGate(regulator)
                 task.regulator = self.gate
                 break
@@ -375,6 +380,8 @@ class SafetySupervisor:
         self._on_time = 0
         self.last_tick_s = 0.0
         self.last_controller_s = 0.0
+        self._alpha: float | None = None
+        self._alpha_age = 0
 
     # ------------------------------------------------------------------------------------
     def reset(self, state: RobotState, t: float | None = None, **controller_reset: Any) -> None:
@@ -386,21 +393,33 @@ class SafetySupervisor:
         self.encoders.reset(state.q)
         self.forces.reset()
         self.fall.reset(state.accel)
+        if self.gate is not None:
+            self.gate.scale = self.gate.target = 1.0
         self.safe_state = None
         self.t_prev = float(t)
         self.late_ticks = 0
+        self._alpha = None
 
     @property
     def in_safe_state(self) -> bool:
         return self.safe_state is not None
 
     def _alpha_kin(self) -> float | None:
+        """The left foot's load share the CoM position predicts (refreshed every 5 ticks)."""
+        self._alpha_age += 1
+        if self._alpha_age < 5 and self._alpha is not None:
+            return self._alpha
+        self._alpha_age = 0
+        self._alpha = self._alpha_now()
+        return self._alpha
+
+    def _alpha_now(self) -> float | None:
         kin = self.controller.kin
         try:
             c = kin.com()
             pl = kin.sole_pose("left")[1]
             pr = kin.sole_pose("right")[1]
-        except Exception:  # kinematics not updated yet
+        except WbcError:  # kinematics not updated yet
             return None
         dx, dy = pl[0] - pr[0], pl[1] - pr[1]
         n2 = dx * dx + dy * dy
@@ -447,7 +466,7 @@ class SafetySupervisor:
             q = self.encoders.update(t, q)
             forces = self.forces.update(t, forces, self._alpha_kin(), upright=self.fall.tilt < 0.3)
         if self.gate is not None:
-            off = any(kind in REGULATOR_OFF_FAULTS for kind, _ in log.active)
+            off = bool(log.active) and any(kind in REGULATOR_OFF_FAULTS for kind, _ in log.active)
             self.gate.target = 0.0 if off else 1.0
         # 5. the controller
         c1 = time.perf_counter()

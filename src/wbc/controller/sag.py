@@ -78,6 +78,7 @@ class SagCompensation:
             raise InvalidGain(f"sag compensation max_offset must be >= 0 [rad], got {max_offset}")
         self.robot = robot
         self.forces = forces
+        self.stiffness = k.copy()
         self.inv_stiffness = 1.0 / k
         if joints is not None:
             mask = np.zeros(robot.n)
@@ -96,12 +97,26 @@ class SagCompensation:
         #: the model distribution of the last update: left share α and CoP shift δ (world, m)
         self.alpha = 0.5
         self.cop_shift = np.zeros(3)
-        self._wrench = np.zeros(6)
 
     def reset(self) -> None:
         """Forget the last offset (the compensation has no other state)."""
         self.offset[:] = 0.0
         self.torque[:] = 0.0
+
+    def foot_wrenches(self, kin: Kinematics, torque: np.ndarray) -> dict[str, np.ndarray]:
+        """The sole wrenches ``[f; m]`` (world axes, at each sole origin) that, with gravity,
+        give the joint torques ``torque`` (n,) on each leg's joints (least squares per leg).
+
+        Each leg's joints carry only gravity and their own foot's wrench, so the six torques
+        of a leg determine its foot's wrench, tangential force and yaw moment included: what
+        the sole sensors cannot measure."""
+        g = self.gravity_torque(kin)
+        out = {}
+        for side in SIDES:
+            J = pin.getFrameJacobian(kin.model, kin.data, self._sole_ids[side], _LWA)[:, 6:]
+            cols = np.flatnonzero(np.abs(J).sum(axis=0) > 1e-12)
+            out[side] = np.linalg.lstsq(J[:, cols].T, g[cols] - torque[cols], rcond=None)[0]
+        return out
 
     def gravity_torque(self, kin: Kinematics) -> np.ndarray:
         """``g(q)`` (n,) [N m] for the posture of ``kin``, gravity along −z of the reference sole."""
@@ -121,7 +136,8 @@ class SagCompensation:
         np.clip(self.offset, -self.max_offset, self.max_offset, out=self.offset)
         return self.offset
 
-    def _subtract_model_contacts(self, kin: Kinematics, tau: np.ndarray) -> None:
+    def _model_wrenches(self, kin: Kinematics) -> dict[str, np.ndarray]:
+        """The model distribution's sole wrenches ``[f; m]`` (world axes, at the soles)."""
         data = kin.data
         up = data.oMf[self._sole_ids[kin.reference_foot]].rotation[:, 2]
         p_l = data.oMf[self._sole_ids["left"]].translation
@@ -135,12 +151,17 @@ class SagCompensation:
         shift -= (shift @ up) * up
         self.alpha = alpha
         self.cop_shift[:] = shift
-        w = self._wrench
+        out = {}
         for side, share in (("left", alpha), ("right", 1.0 - alpha)):
-            if share <= 0.0:
-                continue
+            w = np.zeros(6)
             w[:3] = (share * self.weight) * up
             w[3:] = np.cross(shift, w[:3])
+            out[side] = w
+        return out
+
+    def _subtract_model_contacts(self, kin: Kinematics, tau: np.ndarray) -> None:
+        data = kin.data
+        for side, w in self._model_wrenches(kin).items():
             J = pin.getFrameJacobian(kin.model, data, self._sole_ids[side], _LWA)
             tau -= J[:, 6:].T @ w
 

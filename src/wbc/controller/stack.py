@@ -40,8 +40,6 @@ def paper_stack(
     pelvis_gain: float = 1.0,
     com_lead: float = 0.04,
     align_to_support: float | None = 0.5,
-    com_integral_gain: float = 0.0,
-    com_integral_limit: float = 0.02,
     solver_damping: float = SOLVER_DAMPING,
     solver_threshold: float = SOLVER_THRESHOLD,
     literal: bool = False,
@@ -55,8 +53,9 @@ def paper_stack(
     solution leans on the heavy trunk and the arms, so a squat drifts from cycle to cycle and
     drives the ankles to their stops. ``posture`` holds the upper-body joints (waist, neck,
     arms: ``upper_body_joints``) at their posture at ``reset`` with ``posture_gain``, and
-    ``pelvis_frame`` (None: no such task) holds that frame's orientation with ``pelvis_gain``; the CoM then moves
-    with the legs only and every joint is determined by the stack, so the joint-limit task
+    ``pelvis_frame`` (None: no such task) holds that frame's orientation with ``pelvis_gain``;
+    the CoM then moves with the legs only and every joint is determined by the stack, so the
+    joint-limit task
     has no null space left on HOAP-3 (it acts again as soon as a task is removed).
 
     ``sag_compensation``: ``"model"`` (default) adds the static servo sag to ``q_ref`` with
@@ -75,14 +74,12 @@ def paper_stack(
     """
     if literal:
         posture, sag_compensation, com_lead, align_to_support = False, False, 0.0, None
-        com_integral_gain = 0.0
         solver_damping, solver_threshold = DEFAULT_DAMPING, DEFAULT_THRESHOLD
     regulator = make_regulator(zmp, dt=dt, **(zmp_gains or {}))
     tasks = [
         RelativeFootPoseTask(gain=feet_gain),
         ComTask(gain=com_gain, regulator=regulator, lead=com_lead,
-                align_to_support=align_to_support, integral_gain=com_integral_gain,
-                integral_limit=com_integral_limit),
+                align_to_support=align_to_support),
     ]
     if posture:
         tasks.append(PostureTask(robot, upper_body_joints(robot), gain=posture_gain,

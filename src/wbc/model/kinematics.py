@@ -248,10 +248,14 @@ class Kinematics:
 
     def relative_foot_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Pose ``(R_rel, p_rel)`` of the other foot's sole in the reference sole frame."""
+        if self.jit and self._updated:
+            return self._sole_out[1 - self._ref_index][1]
         return self.sole_pose(self.other_foot)
 
     def relative_foot_jacobian(self) -> np.ndarray:
         """Jacobian (6, n) of the other sole relative to the reference sole, in its axes."""
+        if self.jit and self._updated:
+            return self._sole_out[1 - self._ref_index][2]
         return self.frame_jacobian(self.robot.feet[self.other_foot].sole_frame)
 
     def com(self) -> np.ndarray:

@@ -94,6 +94,7 @@ def soak_figure(log: dict[str, np.ndarray], summary: dict[str, Any]) -> plt.Figu
     ax.legend(loc="upper left", fontsize=8)
     ax = axes[2]
     ax.plot(mid, [x["zmp_err_rms_mm"] for x in w], "o-")
+    ax.set_ylim(bottom=0.0)
     ax.set_ylabel("ZMP error RMS [mm]")
     ax.set_xlabel("time [s]")
     verdict = "passed" if summary["passed"] else "FAILED"

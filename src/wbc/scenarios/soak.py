@@ -1,7 +1,8 @@
 """The soak test: a long standing run with sensor noise, judged by minute.
 
 `run_soak` simulates ``duration`` seconds of standing (default 600 s: ten minutes) with noise on
-the force sensors and the encoders, under the `SafetySupervisor`, and checks:
+the force sensors (0.3 N) and the encoders (2.4e-5 rad: HOAP-3's 1/209° quantisation step as
+white noise, step/√12), under the `SafetySupervisor`, and checks:
 
 - **no fall** and the supervisor never entered its safe state;
 - **no fault** detected (the noise must stay below every plausibility threshold);
@@ -49,7 +50,7 @@ def run_soak(
     out: Path | None = None,
     *,
     force_noise: float = 0.3,
-    encoder_noise: float = 1e-4,
+    encoder_noise: float = 2.4e-5,
     seed: int = 0,
     window: float = 60.0,
     drift_bound: float = 0.05,
@@ -120,6 +121,8 @@ def run_soak(
         "drift_definition": "max over joints and over the last window of |q(t) - q(0)|",
         "tick_us_median": run["tick_us_median"],
         "tick_us_p99": run["tick_us_p99"],
+        "controller_us_median": run["controller_us_median"],
+        "supervisor_overhead_us_median": run["supervisor_overhead_us_median"],
         "watchdog_overruns": run["watchdog_overruns"],
         "limit_violations": run["limit_violations"],
         "nan_commands": run["nan_commands"],

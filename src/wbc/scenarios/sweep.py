@@ -111,7 +111,7 @@ GRIDS: dict[str, SweepGrid] = {
         impulses=(0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0),
         forces=(2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 16.0, 20.0),
     ),
-    # 16 directions × (19 + 14) × 2 = 1056 runs (≈ 25 min on 2 cores)
+    # 16 directions × (19 + 14) × 2 = 1056 runs (≈ 19 min on 2 cores)
     "fine": SweepGrid(
         directions=_directions(16),
         impulses=(*(float(x) for x in np.round(np.arange(0.5, 7.01, 0.5), 2)),

@@ -24,6 +24,11 @@ the model), σ ≈ √2·0.105·sin(θ_knee/2): ≈ 0.025 m/rad at the 20° stan
 a constant λ = 0.01 (method.md's first simulation) caps the gain at 50 rad/m and damps every
 direction a little.
 
+In the task-priority solver (``wbc.solver.recursive``) this damped J⁺ makes the step of a
+level only; its null-space projector is built with the exact, rank-thresholded pseudo-inverse
+(``damping=0``, the same rank thresholds), so that a damped direction of a higher task is
+removed from the null space completely and no lower task can take it over (Chiaverini 1997).
+
 Cost: for J of shape (m, n) with m ≤ 6 ≪ n = 28 everything goes through the m×m Gram matrix
 J Jᵀ = U diag(σ²) Uᵀ (``np.linalg.eigh``), and J⁺ = Jᵀ U diag(1/(σ² + λ²)) Uᵀ: no n×n SVD.
 The σ_i are recomputed as ‖Jᵀ u_i‖, which keeps the accuracy of an SVD (relative error
@@ -99,9 +104,10 @@ def max_gain(damping: float = DEFAULT_DAMPING, threshold: float = DEFAULT_THRESH
     return 1.0 / threshold
 
 
-def _pinv_t(J: np.ndarray, scale: float, damping: float, threshold: float,
-            rank_tol: float) -> np.ndarray:
-    """(J⁺)ᵀ, shape (m, n), for a finite J whose largest |entry| is ``scale``.
+def _pinv_factors(J: np.ndarray, scale: float, damping: float, threshold: float,
+                  rank_tol: float) -> tuple[np.ndarray, np.ndarray, list[float], list[float]]:
+    """(U, W, damped weights, exact weights) of a finite, nonzero J (m ≥ 1) whose largest
+    |entry| is ``scale``: (J⁺)ᵀ = U diag(w) W for either weight list.
 
     J is divided by c = scale only when scale is extreme, so that J Jᵀ cannot overflow;
     the weights are then 1/(c σ'² + λ²/c) with σ = c σ'. W = Uᵀ J has rows σ_i v_iᵀ, so
@@ -109,10 +115,12 @@ def _pinv_t(J: np.ndarray, scale: float, damping: float, threshold: float,
     of J Jᵀ are only accurate to eps·σ_max², the row norms (Rayleigh quotients, second-order in
     the eigenvector error) to eps·σ_max·σ_i, as good as an SVD of J. The m ≤ 6 weights are
     computed on Python floats: cheaper than a dozen NumPy calls on 6-element arrays.
+
+    The exact weights are 1/σ_i² for every σ_i above the rank thresholds (the same ones as the
+    damped weights: both are 0 for a direction treated as rank-deficient); the exact list is the
+    damped list itself (the same object) when no direction is damped.
     """
     m = J.shape[0]
-    if m == 0 or scale == 0.0:
-        return np.zeros_like(J)
     c = 1.0 if _SAFE_LO < scale < _SAFE_HI else scale
     Js = J if c == 1.0 else J / c
     U = np.linalg.eigh(Js @ Js.T)[1]
@@ -122,6 +130,7 @@ def _pinv_t(J: np.ndarray, scale: float, damping: float, threshold: float,
     damped = damping > 0.0 and threshold > 0.0
     lam2_c = damping * damping / c
     w = [0.0] * m
+    w_exact = w
     for i, x in enumerate(values):
         if x <= floor:
             continue
@@ -129,12 +138,47 @@ def _pinv_t(J: np.ndarray, scale: float, damping: float, threshold: float,
         if sig <= rank_tol:
             continue
         den = x * c
+        exact = 1.0 / den if den > 0.0 else 0.0
         if damped and sig < threshold:
+            if w_exact is w:
+                w_exact = list(w)
             r = sig / threshold
             den += lam2_c * (1.0 - r * r)
+        if w_exact is not w:
+            w_exact[i] = exact
         if den > 0.0:
             w[i] = 1.0 / den
+    return U, W, w, w_exact
+
+
+def _pinv_t(J: np.ndarray, scale: float, damping: float, threshold: float,
+            rank_tol: float) -> np.ndarray:
+    """(J⁺)ᵀ, shape (m, n), the damped pseudo-inverse of a finite J whose largest |entry| is
+    ``scale`` (see ``_pinv_factors``)."""
+    if J.shape[0] == 0 or scale == 0.0:
+        return np.zeros_like(J)
+    U, W, w, _ = _pinv_factors(J, scale, damping, threshold, rank_tol)
     return (U * w) @ W
+
+
+def _pinv_pair_t(J: np.ndarray, scale: float, damping: float, threshold: float,
+                 rank_tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """((J⁺)ᵀ damped, (J⁺)ᵀ exact), both (m, n), from one eigen-decomposition.
+
+    The exact one is the rank-thresholded Moore-Penrose pseudo-inverse (``damped_pinv`` with
+    ``damping=0``, same ``rank_tol``): J⁺J is then the orthogonal projector onto the row space
+    of J, whatever its singular values. It is the same array as the damped one when no
+    direction of J is damped. The recursive solver steps with the first and builds its null-space
+    projector with the second.
+    """
+    if J.shape[0] == 0 or scale == 0.0:
+        z = np.zeros_like(J)
+        return z, z
+    U, W, w, w_exact = _pinv_factors(J, scale, damping, threshold, rank_tol)
+    damped_t = (U * w) @ W
+    if w_exact is w:
+        return damped_t, damped_t
+    return damped_t, (U * w_exact) @ W
 
 
 def damped_pinv(

@@ -3,17 +3,39 @@
 For levels k = 1..K with Jacobian J_k (m_k×n) and error e_k (m_k,), P_0 = I, Δq_0 = 0:
 
     J̃_k  = J_k P_{k-1}
-    Δq_k = Δq_{k-1} + J̃_k⁺ (e_k − J_k Δq_{k-1})
-    P_k  = P_{k-1} − J̃_k⁺ J̃_k
+    Δq_k = Δq_{k-1} + J̃_k⁺ (e_k − J_k Δq_{k-1})        (⁺ damped)
+    P_k  = P_{k-1} − J̃_k^† J̃_k                        (^† exact, rank-thresholded)
 
 and for a joint-space (identity) level, which fills the remaining null space and must be last:
 
     Δq_K = Δq_{K-1} + P_{K-1} (e_K − Δq_{K-1}).
 
 Errors are position errors (m, rad), so Δq is a joint displacement (rad). ``⁺`` is
-:func:`wbc.solver.pseudoinverse.damped_pinv`. :func:`solve_recursive` is the plain reference
-with explicit n×n projectors; :class:`RecursiveSolver` is the same math for the 1 kHz tick,
-with preallocated buffers and no n×n matrix at all, compiled (``wbc.kernels``) or in NumPy.
+:func:`wbc.solver.pseudoinverse.damped_pinv`; ``^†`` is the same function with ``damping=0``
+(the Moore-Penrose pseudo-inverse, singular values at or below the rank threshold treated as
+zero).
+
+Two pseudo-inverses, after Chiaverini's singularity-robust task priority (1997): the damped
+one only for the *step*, so that Δq stays bounded (‖J̃_k⁺‖ ≤ ``max_gain``) where a task nears a
+singularity; the exact one for the *projector*. J̃_k^† J̃_k is the orthogonal projector onto the
+row space of J̃_k, so every direction of J̃_k above the rank threshold leaves the null space
+completely, damped or not, and P_k stays an exact orthogonal projector (symmetric, idempotent,
+J_i P_k = 0 for i ≤ k) for any pattern of singular values.
+
+Why: building P_k with the damped pseudo-inverse would remove a damped direction (σ < ε) only
+partly — J̃⁺J̃ has the eigenvalue σ g(σ) = σ²/(σ² + λ(σ)²) < 1 there (0.60 for the CoM at the
+HOAP-3 stance: σ_min of J_CoM is 0.034 m/rad, 0.021 after the feet's projection), so 0.4 of it
+stays in P_k. A lower task with a Jacobian of its own then inverts that remnant and moves the
+higher task along the very direction the higher task only partly uses: priority is lost (a
+posture or hand task below the CoM wrecked the squat). With the exact projector priority is
+kept even where a task is damped: the lower tasks cannot change J_i Δq at all (to first
+order), the damped task only tracks more slowly along its weak direction. The price is the
+usual one of task priority near a singularity: lower tasks lose that direction even though the
+higher one barely uses it. (Only directions at or below the rank threshold stay in P_k.)
+
+:func:`solve_recursive` is the plain reference with explicit n×n projectors;
+:class:`RecursiveSolver` is the same math for the 1 kHz tick, with preallocated buffers and no
+n×n matrix at all, compiled (``wbc.kernels``) or in NumPy.
 """
 
 from __future__ import annotations
@@ -30,7 +52,7 @@ from wbc.solver.pseudoinverse import (
     DEFAULT_DAMPING,
     DEFAULT_RANK_TOL,
     DEFAULT_THRESHOLD,
-    _pinv_t,
+    _pinv_pair_t,
     check_damping_params,
     damped_pinv,
 )
@@ -145,7 +167,11 @@ def solve_recursive(
     """Reference solve of a task stack (highest priority first), explicit projectors.
 
     ``damping`` (λ_max), ``threshold`` (ε) and ``rank_tol`` are those of
-    :func:`~wbc.solver.pseudoinverse.damped_pinv`.
+    :func:`~wbc.solver.pseudoinverse.damped_pinv`. Each level steps with the damped
+    pseudo-inverse of J̃_k and updates the projector with the exact one (same rank threshold),
+    so that the projectors ``P_k`` are exact orthogonal projectors even where a level is damped
+    (see the module docstring: a lower task cannot take over a direction a higher task only
+    partly uses).
     """
     n = _check_n(n)
     check_damping_params(damping, threshold, rank_tol)
@@ -164,9 +190,10 @@ def solve_recursive(
                 if not np.isfinite(Jt).all():
                     raise _overflow(k, "projected jacobian J_k P_{k-1}")
                 tol = max(float(rank_tol), _PROJ_RTOL * scale)
-                Jt_pinv = damped_pinv(Jt, damping, threshold, tol)
+                Jt_pinv = damped_pinv(Jt, damping, threshold, tol)  # the step: bounded
+                Jt_pinv_exact = damped_pinv(Jt, 0.0, 0.0, tol)  # the projector: exact
                 dq = dq + Jt_pinv @ (e - J @ dq)
-                P = P - Jt_pinv @ Jt
+                P = P - Jt_pinv_exact @ Jt
             if not np.isfinite(dq).all():
                 raise _overflow(k, "dq")
             dq_levels.append(dq.copy())
@@ -180,10 +207,13 @@ def solve_recursive(
 class RecursiveSolver:
     """The same recursion as :func:`solve_recursive`, for the control tick.
 
-    It keeps the projected Jacobians J̃_i and their pseudo-inverses (transposed) stacked in
-    preallocated buffers, and never forms P: J_k P_{k-1} = J_k − (J_k [J̃_1⁺ …]) [J̃_1; …] and
-    P_{K-1} v = v − [J̃_1⁺ …] ([J̃_1; …] v). Buffers grow if a stack has more than ``max_rows``
-    task rows in all. Not thread-safe (one solver per controller).
+    It keeps the projected Jacobians J̃_i and their exact pseudo-inverses (transposed) stacked
+    in preallocated buffers, and never forms P: J_k P_{k-1} = J_k − (J_k [J̃_1^† …]) [J̃_1; …]
+    and P_{K-1} v = v − [J̃_1^† …] ([J̃_1; …] v). The damped pseudo-inverse of J̃_k is only used
+    for the step of level k (Δq += J̃_k⁺ (e_k − J_k Δq)) and is not kept: as in
+    :func:`solve_recursive`, the projector is exact wherever a level is damped. Buffers grow if
+    a stack has more than ``max_rows`` task rows in all. Not thread-safe (one solver per
+    controller).
 
     ``jit``: use the compiled kernels (``wbc.kernels``: one call per level, the pseudo-inverse
     through a Jacobi eigen-decomposition of the m×m Gram matrix); False is the plain NumPy
@@ -215,8 +245,9 @@ class RecursiveSolver:
         self._layout(rows, self._work_needed(rows, min(rows, 6)))
 
     def _work_needed(self, rows: int, m: int) -> int:
-        """Scratch for a level of m rows: m (r + 2m + n) for A, G, U, W, and 2n + r."""
-        return max(m * (rows + 2 * m + self.n) + 1, 2 * self.n + rows)
+        """Scratch for a level of m rows: m (r + 2m + 2n) for A, G, U, W and the damped
+        J̃⁺ᵀ, and 2n + r."""
+        return max(m * (rows + 2 * m + 2 * self.n) + 1, 2 * self.n + rows)
 
     def _layout(self, rows: int, work: int) -> None:
         """One buffer for everything the compiled path writes: [Δq (n) | J̃ stack (rows × n) |
@@ -298,7 +329,7 @@ class RecursiveSolver:
             return None
         if rows > self._rows:
             self._reserve(rows)
-        if m_max * (rows + 2 * m_max + n) >= self._work_size:
+        if m_max * (rows + 2 * m_max + 2 * n) >= self._work_size:
             self._reserve_work(m_max)
         state, R = self._state, self._rows
         lam, eps, tol = self.damping, self.threshold, self.rank_tol
@@ -361,9 +392,9 @@ class RecursiveSolver:
                     Jt[...] = J
                     jscale = scale
                 tol = max(self.rank_tol, _PROJ_RTOL * scale)
-                Jpt = _pinv_t(Jt, jscale, self.damping, self.threshold, tol)
-                self._Jpt[r : r + m] = Jpt
-                dq += Jpt.T @ (e - J @ dq)
+                Jpt, Jpt_exact = _pinv_pair_t(Jt, jscale, self.damping, self.threshold, tol)
+                self._Jpt[r : r + m] = Jpt_exact  # the projector: exact
+                dq += Jpt.T @ (e - J @ dq)  # the step: damped
                 r += m
             if not _all_finite(dq):
                 raise SolverError("dq is not finite (overflow: stack values too extreme)")

@@ -41,11 +41,6 @@ class ComTask(Task):
     captured a few millimetres off it (the sagged stance) would be a standing conflict that
     the regulator's integral resolves by holding a permanent offset, which shows as a CoM
     error. None (default) keeps the target where it was captured.
-
-    ``integral_gain`` [1/s] ≥ 0 (0: none) and ``integral_limit`` [m]: integral action on x, y
-    with a clamp (anti-windup), see ``_integrate``. With ``q_ref = q + Δq`` the task is a
-    proportional spring through the servos: a sustained external force (a push) bends it by
-    the force over that stiffness, which no static sag model predicts.
     """
 
     unit = "m"
@@ -57,8 +52,6 @@ class ComTask(Task):
         name: str = "com",
         lead: float = 0.0,
         align_to_support: float | None = None,
-        integral_gain: float = 0.0,
-        integral_limit: float = 0.02,
     ):
         super().__init__(name, 3, gain)
         self.lead = float(check_gain(lead, 1, f"lead of task {name!r} [s]", allow_zero=True)[0])
@@ -69,13 +62,6 @@ class ComTask(Task):
         )
         self._align: tuple[float, np.ndarray] | None = None
         self._align_applied = np.zeros(2)
-        self.integral_gain = float(check_gain(integral_gain, 1, f"integral_gain of task {name!r}",
-                                              allow_zero=True)[0])
-        self.integral_limit = float(check_gain(integral_limit, 1,
-                                               f"integral_limit of task {name!r}",
-                                               allow_zero=True)[0])
-        #: the integral term (x, y) [m] added to the solver input (see ``integral_gain``)
-        self.integral = np.zeros(2)
         self.regulator = regulator
         self.desired: np.ndarray | None = None
         self.velocity = np.zeros(3)
@@ -97,19 +83,6 @@ class ComTask(Task):
             self.regulator.reset()
         self._align = None
         self._align_applied[:] = 0.0
-        self.integral[:] = 0.0
-
-    def _integrate(self, dt: float) -> None:
-        """Integral action on x, y: ``I += k_I dt (CoM_d + ℓ − CoM)``, ``|I| ≤ limit`` per axis,
-        added to the solver input. ``ℓ`` is the regulator's position part (its ``position``:
-        the target offset, not its velocity feedback), so the CoM reaches the target the
-        regulator sets even under a load the sag compensation does not know (a push)."""
-        target = self.error[:2]
-        if self.regulator is not None:
-            target = target + self.regulator.position
-        self.integral += (self.integral_gain * dt) * target
-        np.clip(self.integral, -self.integral_limit, self.integral_limit, out=self.integral)
-        self._e[:2] += self._gain[:2] * self.integral
 
     def support_centre(self, kin: Kinematics) -> np.ndarray:
         """The point (x, y) [m] of the segment between the sole centres closest to the CoM."""
@@ -149,16 +122,12 @@ class ComTask(Task):
             out = _NO_INJECTION if regulator is None else regulator.update(ctx.zmp, com, ctx.dt)
             kernels.com_task(self.desired, com, out, regulator is not None, self._gain,
                              self.velocity, ctx.dt + self.lead, self.error, self.injection, self._e)
-            if self.integral_gain > 0.0:
-                self._integrate(ctx.dt)
             return kin.com_jacobian(), self._e
         np.subtract(self.desired, com, out=self.error)
         if self.regulator is not None:
             self.injection[:2] = self.regulator.update(ctx.zmp, com, ctx.dt)
         np.multiply(self.gain, self.error + self.injection, out=self._e)
         self._e += self.velocity * (ctx.dt + self.lead)
-        if self.integral_gain > 0.0:
-            self._integrate(ctx.dt)
         return kin.com_jacobian(), self._e
 
     def _set_target_jit(self, pos: np.ndarray, vel: np.ndarray) -> bool:
