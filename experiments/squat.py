@@ -43,7 +43,7 @@ def metrics(summary: dict) -> list[str]:
         fmt(summary["fell"]),
         fmt(1e3 * summary["com_err_rms_m"], 2), fmt(1e3 * summary["com_err_max_m"], 2),
         fmt(1e3 * summary["feet_pos_err_max_m"], 2), fmt(summary["feet_ori_err_max_rad"], 4),
-        fmt(summary["periodicity_rad"], 6) if summary["periodicity_rad"] is not None else "—",
+        f"{summary['periodicity_rad']:.1e}" if summary["periodicity_rad"] is not None else "—",
         fmt(1e3 * summary["zmp_err_rms_m"], 2),
     ]
 

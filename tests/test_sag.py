@@ -59,7 +59,7 @@ def _sensor_forces_for(robot, kin, sag) -> dict[str, np.ndarray]:
     wrenches = sag._model_wrenches(kin)
     forces = {}
     for side in SIDES:
-        R, p = kin.world_pose(robot.feet[side].sole_frame)
+        R, _ = kin.world_pose(robot.feet[side].sole_frame)
         w = wrenches[side]
         load = float(w[:3] @ R[:, 2])
         cop_world = np.cross(R[:, 2], w[3:]) / load  # m = (cop − p) × f, f ∥ normal

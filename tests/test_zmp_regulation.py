@@ -281,19 +281,19 @@ def test_observer_velocity_beats_the_filtered_derivative_under_encoder_noise():
     late = t > 1.0
 
     def noise_in(make, signal):  # the part of the velocity estimate due to the noise alone
-        f, g = make(), make()
-        a = np.array([f(g_, x, e) for g_, x, e in zip([f] * len(t), signal, eps)])
-        b = np.array([g(g, x, e) for x, e in zip(c, eps)])
+        noisy_filter, clean_filter = make(), make()
+        a = np.array([noisy_filter(x, e) for x, e in zip(signal, eps, strict=True)])
+        b = np.array([clean_filter(x, e) for x, e in zip(c, eps, strict=True)])
         return np.sqrt(np.mean((a[late] - b[late]) ** 2))
 
     def derivative():
         d = FilteredDerivative(20.0, DT, 2)
-        return lambda _, x, e: d.update(x).copy()
+        return lambda x, e: d.update(x).copy()
 
     def observer(model):
         def make():
             o = ComVelocityObserver(2.0, DT, zmp_model=model)
-            return lambda _, x, e: o.update(np.array([*x, h]), e, DT).copy()
+            return lambda x, e: o.update(np.array([*x, h]), e, DT).copy()
         return make
 
     raw = noise_in(derivative, noisy)
@@ -302,11 +302,11 @@ def test_observer_velocity_beats_the_filtered_derivative_under_encoder_noise():
     assert noise_in(observer(True), noisy) < raw / 10
     # noise-free: with the model term it stays close (no lag from the low cut-off) ...
     obs = ComVelocityObserver(2.0, DT, zmp_model=True)
-    clean = np.array([obs.update(np.array([*x, h]), e, DT).copy() for x, e in zip(c, eps)])
+    clean = np.array([obs.update(np.array([*x, h]), e, DT).copy() for x, e in zip(c, eps, strict=True)])
     assert np.abs(clean[late] - vel[late]).max() < 1e-3
     # ... without it the 1.2 Hz sway is followed with the lag of a 2 Hz filter
     obs = ComVelocityObserver(2.0, DT)
-    lagging = np.array([obs.update(np.array([*x, h]), e, DT).copy() for x, e in zip(c, eps)])
+    lagging = np.array([obs.update(np.array([*x, h]), e, DT).copy() for x, e in zip(c, eps, strict=True)])
     assert 1e-3 < np.abs(lagging[late] - vel[late]).max() < 0.03
 
 
@@ -325,13 +325,13 @@ def test_noise_switch_hands_the_damping_to_the_observer_only_with_encoder_noise(
     estimator = ZmpEstimator(HOAP3_SENSOR_XY, HOAP3_SENSOR_XY)
     m = front_heavy(estimator, 0.0)
 
-    _, _, eps, vel, _ = _pendulum()
+    _, _, eps, _, _ = _pendulum()
     late = t > 1.0
 
     def run(signal, **kw):
         reg = VelocityDampingIntegral(dt=DT, **kw)  # ki = 0: the output is −kv v̂
         out = np.array([reg.update(m_k, np.array([*x, h]), DT).copy()
-                        for x, m_k in zip(signal, measurements)])
+                        for x, m_k in zip(signal, measurements, strict=True)])
         return reg, out[late]
 
     measurements = [m] * len(t)

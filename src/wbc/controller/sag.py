@@ -97,6 +97,7 @@ class SagCompensation:
         #: the model distribution of the last update: left share α and CoP shift δ (world, m)
         self.alpha = 0.5
         self.cop_shift = np.zeros(3)
+        self._unit = np.zeros(6)
 
     def reset(self) -> None:
         """Forget the last offset (the compensation has no other state)."""
@@ -126,12 +127,12 @@ class SagCompensation:
 
     def update(self, kin: Kinematics, forces: Mapping[str, np.ndarray] | None) -> np.ndarray:
         """Offsets (n,) [rad] for the posture of ``kin`` (already updated) and the forces."""
-        tau = self.gravity_torque(kin).copy()
+        tau = self.torque
+        tau[:] = self.gravity_torque(kin)
         if self.forces == "model":
             self._subtract_model_contacts(kin, tau)
         elif forces is not None:
             self._subtract_measured_contacts(kin, forces, tau)
-        self.torque[:] = tau
         np.multiply(tau, self.inv_stiffness, out=self.offset)
         np.clip(self.offset, -self.max_offset, self.max_offset, out=self.offset)
         return self.offset
@@ -146,24 +147,24 @@ class SagCompensation:
         d = p_l - p_r
         d -= (d @ up) * up
         dd = float(d @ d)
-        alpha = 0.5 if dd < 1e-12 else float(np.clip(((c - p_r) @ d) / dd, 0.0, 1.0))
-        shift = c - (alpha * p_l + (1.0 - alpha) * p_r)
+        alpha = 0.5 if dd < 1e-12 else min(max(float((c - p_r) @ d) / dd, 0.0), 1.0)
+        shift = c - alpha * p_l - (1.0 - alpha) * p_r
         shift -= (shift @ up) * up
         self.alpha = alpha
         self.cop_shift[:] = shift
-        out = {}
-        for side, share in (("left", alpha), ("right", 1.0 - alpha)):
-            w = np.zeros(6)
-            w[:3] = (share * self.weight) * up
-            w[3:] = np.cross(shift, w[:3])
-            out[side] = w
-        return out
+        unit = self._unit
+        unit[:3] = self.weight * up
+        f = unit[:3]  # the whole weight's force and its moment about the shifted CoP
+        unit[3] = shift[1] * f[2] - shift[2] * f[1]
+        unit[4] = shift[2] * f[0] - shift[0] * f[2]
+        unit[5] = shift[0] * f[1] - shift[1] * f[0]
+        return {"left": alpha * unit, "right": (1.0 - alpha) * unit}
 
     def _subtract_model_contacts(self, kin: Kinematics, tau: np.ndarray) -> None:
         data = kin.data
         for side, w in self._model_wrenches(kin).items():
             J = pin.getFrameJacobian(kin.model, data, self._sole_ids[side], _LWA)
-            tau -= J[:, 6:].T @ w
+            tau -= w @ J[:, 6:]
 
     def _subtract_measured_contacts(
         self, kin: Kinematics, forces: Mapping[str, np.ndarray], tau: np.ndarray

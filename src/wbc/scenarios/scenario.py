@@ -106,6 +106,8 @@ class Scenario:
                 fault.validate()
             except FaultSpecError as exc:
                 raise ScenarioError(str(exc)) from None
+        if not isinstance(self.zmp_gains, dict) or not isinstance(self.controller, dict):
+            raise ScenarioError("zmp_gains and controller must be dicts of keyword arguments")
         if not math.isfinite(self.push.direction):
             raise ScenarioError(f"push direction must be finite [deg], got {self.push.direction}")
         return self
