@@ -101,6 +101,9 @@ class WholeBodyController:
         self.q_ref = robot.posture()
         self._q_ref_prev = self.q_ref.copy()
         self._max_step = robot.velocity_limit * self.dt
+        self._range_target = np.zeros(robot.n)
+        self._range_over = np.zeros(robot.n, dtype=bool)
+        self._range_above = np.zeros(robot.n, dtype=bool)
         self._ctx = TickContext(dt=self.dt)
         self._started = False
         self._start: tuple[float, float, np.ndarray | None] | None = None
@@ -322,15 +325,18 @@ class WholeBodyController:
         """
         dq = self.solver.solve(levels)
         lower, upper = self.robot.lower, self.robot.upper
+        target, over, above = self._range_target, self._range_over, self._range_above
         locked = None
         for _ in range(3):
-            target = q + dq
-            over = (target < lower) | (target > upper)
+            np.add(q, dq, out=target)
+            np.less(target, lower, out=over)
+            np.greater(target, upper, out=above)
+            over |= above
             if locked is not None:
                 over |= locked
             if not over.any() or (locked is not None and np.array_equal(over, locked)):
                 break
-            locked = over
+            locked = over.copy()
             idx = np.flatnonzero(locked)
             J_lock = np.zeros((idx.size, self.robot.n))
             J_lock[np.arange(idx.size), idx] = 1.0
