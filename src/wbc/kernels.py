@@ -892,3 +892,12 @@ def zmp_estimate(fl, fr, pos_l, pos_r, R_l, R_r, neg_tol, limit, min_load, out):
     out[7] = ex
     out[8] = ey
     return vl + 2 * vr
+
+
+# ----- the ZMP regulators (compiled updates) ----------------------------------------------------
+
+
+# ----- the tick (controller, range check) -------------------------------------------------------
+
+
+# ----- sag compensation, posture tasks, safety ---------------------------------------------------
