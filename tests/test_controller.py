@@ -8,12 +8,14 @@ limits, faults, stack changes, the reference foot switch and the reference gener
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
+from wbc import kernels
 from wbc.controller import (
     STAGES,
     ConstantReference,
@@ -461,6 +463,31 @@ def test_commands_respect_joint_range_and_speed(robot, seed, noise):
         prev = q_ref
         q = q_ref + rng.normal(0.0, noise, robot.n)  # servo error: measured ≠ commanded
     assert saturated > 0  # the limits were exercised (range locks, clamps or speed scaling)
+
+
+
+@pytest.mark.parametrize("jit", [None, False], ids=["default_path", "numpy_path"])
+@pytest.mark.parametrize("below", [0.0, 0.002], ids=["on_the_stop", "past_the_stop"])
+def test_default_stack_holds_the_waist_on_its_stop_without_a_range_lock(robot, below, jit):
+    """The default stack's posture task holds the waist at its captured angle, its lower
+    limit (the stance), or past it as the encoder of a joint pressed on its stop reads (the
+    target is then clipped into the range): the step lands on the limit to rounding, which
+    is no range lock (no second solve); the command stays in the range."""
+    q = robot.posture()
+    w = robot.joint_index("waist_pitch")
+    q[w] = robot.lower[w] - below
+    with kernels.disabled() if jit is False else contextlib.nullcontext():
+        ctrl = paper_stack(robot, zmp="off")
+    assert ctrl.jit == kernels.resolve(jit)
+    ctrl.reset(q)
+    com = ctrl.task("com")
+    com.reference = SquatReference(com.desired, 0.03, 0.25)
+    assert ctrl.task("upper_body").desired[0] == robot.lower[w]
+    for k in range(300):
+        q_ref = ctrl.step(k * DT, q)
+        assert ctrl.info.range_locked == 0
+        assert q_ref[w] >= robot.lower[w]
+        q = q_ref.copy()
 
 
 def test_command_is_built_from_the_measured_posture(robot):

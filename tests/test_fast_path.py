@@ -12,6 +12,8 @@ speed is shown by ``wbc bench``.
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -19,6 +21,7 @@ import pytest
 from wbc import kernels
 from wbc.controller import SquatReference, paper_stack
 from wbc.controller.zmp_regulation import VelocityDampingIntegral
+from wbc.exceptions import InvalidReference
 from wbc.model import Kinematics
 from wbc.sensing.filters import FilteredDerivative
 from wbc.sensing.zmp import HOAP3_SENSOR_XY, ZmpEstimator
@@ -37,6 +40,11 @@ pytestmark = pytest.mark.skipif(
 )
 
 TOL = 1e-10
+
+
+@contextlib.contextmanager
+def _nothing():
+    yield
 
 
 @pytest.fixture(scope="module")
@@ -67,15 +75,21 @@ def recording(robot):
     return frames
 
 
-def _replay(robot, frames, literal: bool, jit: bool, change_at: int | None = None):
-    """Commands (ticks, n) of a fresh controller fed the recorded inputs."""
+def _replay(robot, frames, literal: bool, jit: bool, change_at: int | None = None,
+            held_offset: float | None = None):
+    """Commands (ticks, n) of a fresh controller fed the recorded inputs (``held_offset``
+    [rad]: reset with a held command that far from the first posture, faded out in 0.3 s)."""
 
     def build():
         return paper_stack(robot, zmp="damping", literal=literal)
 
     def go(ctrl):
         out = np.empty((len(frames), robot.n))
-        ctrl.reset(frames[0][1], t=frames[0][0])
+        if held_offset is None:
+            ctrl.reset(frames[0][1], t=frames[0][0])
+        else:
+            ctrl.reset(frames[0][1], t=frames[0][0], q_command=frames[0][1] + held_offset,
+                       start_blend=0.3)
         com = ctrl.task("com")
         for k, (t, q, forces) in enumerate(frames):
             if k == 600:
@@ -109,12 +123,97 @@ def test_commands_match_the_numpy_path_on_a_recorded_run(robot, recording, liter
     assert ctrl_fast.info.speed_scale == pytest.approx(ctrl_ref.info.speed_scale, abs=TOL)
 
 
+@pytest.mark.parametrize("literal", [True, False], ids=["three_tasks", "default_stack"])
+def test_commands_match_the_numpy_path_through_the_start_fade(robot, recording, literal):
+    frames = recording[:500]
+    fast, _ = _replay(robot, frames, literal, jit=True, held_offset=0.01)
+    ref, _ = _replay(robot, frames, literal, jit=False, held_offset=0.01)
+    np.testing.assert_allclose(fast[0], frames[0][1] + 0.01, atol=1e-3)  # the held command
+    assert np.abs(fast - ref).max() < TOL
+
+
 def test_commands_match_across_a_stack_change(robot, recording):
     frames = recording[:1000]
     fast, ctrl = _replay(robot, frames, True, jit=True, change_at=300)
     ref, _ = _replay(robot, frames, True, jit=False, change_at=300)
     assert [t.name for t in ctrl.tasks] == ["feet", "com", "hand", "joint_limits"]
     assert np.abs(fast - ref).max() < TOL
+
+
+def test_paper_tick_hands_back_to_the_general_path(robot, recording, monkeypatch):
+    """The paper stack's fused call (``kernels.paper_tick``) and the general compiled path
+    give the same commands; when the fused call reports a solve for the NumPy path, the
+    general path finishes the tick (here forced on every tick)."""
+    frames = recording[:700]
+    fused, ctrl = _replay(robot, frames, True, jit=True)
+    assert ctrl._paper is not None
+    calls = []
+
+    def failing(*a):  # the task errors are written, as on a real failure, nothing else
+        kernels.pose_task(a[0], a[1], a[2], a[3], a[4], a[5], a[6], 0, 6, a[7], a[8])
+        kernels.joint_limit_error(a[12], a[13], a[14], a[15], a[16])
+        calls.append(1)
+        return 1, 0, 0, 1.0
+
+    monkeypatch.setattr(kernels, "paper_tick", failing)
+    general, _ = _replay(robot, frames, True, jit=True)
+    assert len(calls) == len(frames)
+    assert np.array_equal(fused, general)
+
+
+def test_default_tick_hands_back_to_the_general_path(robot, recording, monkeypatch):
+    """The default stack's fused call (``kernels.default_tick``) is taken on every tick and
+    gives the general compiled path's commands; when it reports a solve for the NumPy path,
+    the general path finishes the tick (here forced on every tick)."""
+    frames = recording[:700]
+    real, taken = kernels.default_tick, []
+
+    def counted(*a):
+        taken.append(1)
+        return real(*a)
+
+    monkeypatch.setattr(kernels, "default_tick", counted)
+    fused, ctrl = _replay(robot, frames, False, jit=True)
+    assert ctrl._default is not None and len(taken) == len(frames)
+    calls = []
+
+    def failing(*a):  # the task errors are written, as on a real failure, nothing else
+        kernels.pose_task(a[0], a[1], a[2], a[3], a[4], a[5], a[6], 0, 6, a[7], a[8])
+        kernels.posture_error(a[12], a[13], a[14], a[15], a[16], a[17])
+        kernels.reference_frame(*a[19:29])
+        kernels.pose_task(a[26], a[27], a[29], a[30], a[31], a[32], a[6], a[33], a[34], a[35],
+                          a[36])
+        kernels.joint_limit_error(a[13], a[37], a[38], a[39], a[40])
+        calls.append(1)
+        return 1, 0, 0, 1.0, 0.5
+
+    monkeypatch.setattr(kernels, "default_tick", failing)
+    general, ctrl_general = _replay(robot, frames, False, jit=True)
+    assert len(calls) == len(frames)
+    assert np.array_equal(fused, general)
+    assert ctrl.sag_compensation.alpha == ctrl_general.sag_compensation.alpha
+    for a, b in zip(ctrl.tasks, ctrl_general.tasks, strict=True):
+        np.testing.assert_array_equal(a.error, b.error)
+
+
+@pytest.mark.parametrize("literal", [True, False], ids=["three_tasks", "default_stack"])
+def test_paper_tick_raising_reference_leaves_the_feet_error_current(robot, literal):
+    """A CoM reference that raises: on the fused paths (``paper_tick``, ``default_tick``), as
+    on the general one, the feet task's error is that of this tick when the error
+    propagates."""
+    results = []
+    for jit in (True, False):
+        with kernels.disabled() if not jit else _nothing():
+            ctrl = paper_stack(robot, zmp="damping", literal=literal)
+            q = robot.posture()
+            ctrl.reset(q)
+            ctrl.step(0.0, q)
+            ctrl.task("com").reference = lambda t: (np.full(3, np.nan), np.zeros(3))
+            with pytest.raises(InvalidReference):
+                ctrl.step(0.001, q + 0.01)
+            results.append(ctrl.task("feet").error.copy())
+    np.testing.assert_allclose(results[0], results[1], atol=TOL, rtol=0)
+    assert np.abs(results[0]).max() > 1e-4  # moved: this tick's error, not the last one's
 
 
 # ----- the pieces ------------------------------------------------------------------------------
@@ -255,9 +354,178 @@ def test_limits_kernel_matches_numpy(robot):
     assert not fast._apply_limits_jit(q0, np.full(robot.n, np.nan))  # left to the NumPy path
 
 
+def _range_loop(ctrl, q, levels):
+    """``_solve_in_range`` by its Python loop (the fused kernel switched off), Δq copied."""
+    solver = ctrl.solver
+    solver.solve_in_range = lambda *args: None
+    try:
+        return ctrl._solve_in_range(q, levels).copy(), ctrl.info.range_locked
+    finally:
+        del solver.solve_in_range
+
+
+@pytest.mark.parametrize("levels_used", [0, 1, 2, 3, 4])
+def test_range_check_kernel_matches_the_loop(robot, levels_used):
+    """The fused solve + range check (``RecursiveSolver.solve_in_range``) against the Python
+    loop of ``_solve_in_range`` with the compiled solver (the same arithmetic: equal) and
+    against the NumPy path, near the joint limits, where one to several joints are held, over
+    0 to 4 task levels and the identity level."""
+    rng = np.random.default_rng(7)
+    fast = paper_stack(robot, zmp="off", literal=True)
+    with kernels.disabled():
+        ref = paper_stack(robot, zmp="off", literal=True)
+    kin = Kinematics(robot)
+    held_counts = set()
+    span = robot.upper - robot.lower
+    for k in range(60):
+        size = 1.0 if k % 3 else 1e-4  # every third case stays in range
+        near = rng.random(robot.n) < (0.3 if k % 3 else 0.0)
+        edge = np.where(rng.random(robot.n) < 0.5, robot.lower + 0.002 * span,
+                        robot.upper - 0.002 * span)
+        q = np.where(near, edge, robot.lower + rng.uniform(0.2, 0.8, robot.n) * span)
+        kin.update(q)
+        jacobians = [kin.relative_foot_jacobian(), kin.com_jacobian(),
+                     kin.frame_jacobian("l_hand_tip")[:3],
+                     kin.frame_jacobian("r_hand_tip")[:3]][:levels_used]
+        levels = [StackLevel(J, rng.normal(0, 0.02 * size, J.shape[0])) for J in jacobians]
+        levels.append(StackLevel(None, rng.normal(0, 0.05 * size, robot.n)))
+        got = fast._solve_in_range(q, levels).copy()
+        held = fast.info.range_locked
+        loop, loop_held = _range_loop(fast, q, levels)
+        assert np.array_equal(got, loop) and held == loop_held
+        with kernels.disabled():
+            expected = ref._solve_in_range(q, levels)
+        if levels_used <= 2:  # (with the hands, random postures at the limits make stacks
+            # so ill-conditioned that the compiled solver itself, as before, agrees with
+            # NumPy only to ≈ 1e-6: equality with the loop is what the fused kernel adds)
+            np.testing.assert_allclose(got, expected, atol=TOL, rtol=0)
+            assert held == ref.info.range_locked
+        held_counts.add(held)
+    assert 0 in held_counts and max(held_counts) >= 3  # no joint held, and several at once
+
+
+def test_shared_zmp_measurement_matches_update(robot):
+    """``update_shared`` gives ``update``'s values, in one object rewritten in place on clean
+    readings, and a fresh measurement (with the faults) otherwise."""
+    rng = np.random.default_rng(8)
+    est = ZmpEstimator(HOAP3_SENSOR_XY, HOAP3_SENSOR_XY)
+    kin = Kinematics(robot)
+    kin.update(robot.posture())
+    R_l, R_r = kin.sole_rotations()
+    cases = [rng.uniform(0, 20, (2, 4)) for _ in range(20)]
+    cases += [np.zeros((2, 4)), np.array([[5, 6, 7, 8.0], [0.1, 0.0, 0.0, 0.0]]),
+              np.array([[np.nan, 6, 7, 8.0], [5, 6, 7, 8.0]]), rng.uniform(0, 20, (2, 4)),
+              np.array([[0.0, 0.1, 0.0, 0.0], [5, 6, 7, 8.0]])]
+    shared = None
+    for f in cases:
+        m = est.update_shared(f[0], f[1], R_l, R_r)
+        ref = est.update(f[0], f[1], R_l, R_r)
+        for name in ref.__slots__:
+            a, b = getattr(m, name), getattr(ref, name)
+            assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, name
+        if m.faults:
+            assert m is not shared
+        else:
+            shared = m if shared is None else shared
+            assert m is shared
+        for v in (m.zmp_left, m.zmp_right, m.error):
+            assert not v.flags.writeable
+    as_lists = est.update_shared(cases[0][0].tolist(), cases[0][1].tolist(), R_l, R_r)
+    assert as_lists is shared and as_lists.w_left == pytest.approx(cases[0][0].sum())
+
+
+def test_kinematics_caches_refresh_other_frames(robot, random_postures):
+    """A frame queried besides the soles is recomputed after the next update (the compiled
+    path keeps the soles' cache entries from update to update)."""
+    fast, ref = Kinematics(robot, jit=True), Kinematics(robot, jit=False)
+    for q in random_postures(robot, 3, seed=9):
+        for kin in (fast, ref):
+            kin.update(q)
+        for name in ("l_hand_tip", "l_sole", "r_sole"):
+            np.testing.assert_allclose(fast.frame_pose(name)[1], ref.frame_pose(name)[1],
+                                       atol=1e-14, rtol=0)
+            np.testing.assert_allclose(fast.frame_jacobian(name), ref.frame_jacobian(name),
+                                       atol=1e-14, rtol=0)
+        np.testing.assert_allclose(fast.com(), ref.com(), atol=1e-14, rtol=0)
+
+
 def test_switch_off():
     with kernels.disabled():
         assert not kernels.ENABLED and not kernels.resolve(None)
         assert kernels.resolve(True)  # an explicit request still gets the kernels
     assert kernels.resolve(None) == kernels.ENABLED
     assert not kernels.resolve(False)
+
+
+def _waist_stack(robot, kin, q, overshoot, rng):
+    """Feet ≻ CoM ≻ waist posture ≻ identity levels whose waist step lands ``overshoot``
+    [rad] below the waist's lower limit."""
+    w = robot.joint_index("waist_pitch")
+    J_w = np.zeros((1, robot.n))
+    J_w[0, w] = 1.0
+    e_w = np.array([robot.lower[w] - overshoot - q[w]])
+    return [StackLevel(kin.relative_foot_jacobian(), rng.normal(0, 1e-4, 6)),
+            StackLevel(kin.com_jacobian(), rng.normal(0, 1e-4, 3)), StackLevel(J_w, e_w),
+            StackLevel(None, rng.normal(0, 1e-3, robot.n))], w
+
+
+@pytest.mark.parametrize("overshoot", [5e-13, -2e-13, 1e-6])
+def test_range_check_sets_a_rounding_overshoot_onto_the_limit(robot, overshoot):
+    """A step that leaves the range by rounding only (≤ ``kernels.RANGE_TOL``: a task holding
+    a joint at its limit) lands on the limit with no lock level and no second solve: the
+    command of the same stack with the task's target on the limit (to rounding). A lock level
+    there would instead switch, on the sign of the rounding, to another solution (the lock
+    changes how the damped CoM level is solved: 1e-3 rad here). A real overshoot is still held
+    by the lock level. The fused kernel, the Python loop and the NumPy path agree; the range
+    holds."""
+    fast = paper_stack(robot, zmp="off", literal=True)
+    with kernels.disabled():
+        ref = paper_stack(robot, zmp="off", literal=True)
+    q = robot.posture()
+    w = robot.joint_index("waist_pitch")
+    q[w] = robot.lower[w] + 0.003
+    kin = Kinematics(robot)
+    kin.update(q)
+    levels, w = _waist_stack(robot, kin, q, overshoot, np.random.default_rng(11))
+    got = fast._solve_in_range(q, levels).copy()
+    held = fast.info.range_locked
+    loop, loop_held = _range_loop(fast, q, levels)
+    with kernels.disabled():
+        expected = ref._solve_in_range(q, levels)
+    assert np.array_equal(got, loop) and held == loop_held == ref.info.range_locked
+    np.testing.assert_allclose(got, expected, atol=TOL, rtol=0)
+    assert held == (1 if overshoot > kernels.RANGE_TOL else 0)
+    assert q[w] + got[w] >= robot.lower[w]
+    if overshoot > kernels.RANGE_TOL:  # held by a lock level above all tasks
+        J_lock = np.zeros((1, robot.n))
+        J_lock[0, w] = 1.0
+        locked = fast.solver.solve([StackLevel(J_lock, robot.lower[[w]] - q[[w]]), *levels])
+        np.testing.assert_allclose(got, locked, atol=TOL, rtol=0)
+        return
+    on_limit, _ = _waist_stack(robot, kin, q, 0.0, np.random.default_rng(11))
+    np.testing.assert_allclose(got, fast.solver.solve(on_limit), atol=TOL, rtol=0)
+    if overshoot > 0:
+        assert q[w] + got[w] == robot.lower[w]
+    else:  # inside the range: untouched
+        np.testing.assert_array_equal(got, fast.solver.solve(levels))
+
+
+def test_frame_buffers_are_rewritten_in_place(robot, random_postures):
+    """The compiled kinematics give each queried frame its own buffers, rewritten by the first
+    query after each update (the arrays stay valid until the next update, as documented);
+    ``frame`` gives pose and Jacobian at once, as ``frame_pose`` and ``frame_jacobian``."""
+    fast, ref = Kinematics(robot, jit=True), Kinematics(robot, jit=False)
+    first = None
+    for q in random_postures(robot, 3, seed=12):
+        for kin in (fast, ref):
+            kin.update(q)
+        R, p, J = fast.frame("l_hand_tip")
+        if first is None:
+            first = (R, p, J)
+        assert all(a is b for a, b in zip((R, p, J), first, strict=True))
+        assert fast.frame_pose("l_hand_tip")[0] is R and fast.frame_jacobian("l_hand_tip") is J
+        R_ref, p_ref, J_ref = ref.frame("l_hand_tip")
+        np.testing.assert_allclose(R, R_ref, atol=1e-14, rtol=0)
+        np.testing.assert_allclose(p, p_ref, atol=1e-14, rtol=0)
+        np.testing.assert_allclose(J, J_ref, atol=1e-14, rtol=0)
+        np.testing.assert_array_equal(J_ref, ref.frame_jacobian("l_hand_tip"))

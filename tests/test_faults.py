@@ -170,7 +170,7 @@ CASES = [
     ("force_zero@0.5", "force_zero", "left_dropped"),
     ("foot_dead@0.5:side=right", "foot_dead", "right_dropped"),
     ("feet_swapped@0.2", "feet_swapped", "both_dropped"),
-    ("encoder_noise@0.5", "encoder_noise", "gate_off"),
+    ("encoder_noise@0.5", "encoder_noise", "gate_on"),  # the default regulator copes with it
     ("encoder_spike@0.5:joint=r_hip_pitch", "encoder_spike", None),
     ("tick_missed@0.5", "tick_late", None),
     ("tick_late@0.5", "tick_late", None),
@@ -207,5 +207,7 @@ def test_each_fault_is_detected_reported_and_survived(spec, kind, fallback):
         assert not np.any(log.col("zmp_valid")[after] == 1)  # no ZMP term at all
     elif fallback == "gate_off":
         assert log.col("zmp_gate")[-1] == 0.0
+    elif fallback == "gate_on":
+        assert np.all(log.col("zmp_gate") == 1.0)
     if kind == "tick_late":
         assert summary["late_ticks"] >= 1

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from wbc import kernels
 from wbc.controller import paper_stack
 from wbc.controller.safety import (
     FallDetector,
@@ -172,3 +173,79 @@ def test_a_late_tick_is_integrated_over_the_real_elapsed_time(robot):
     assert ctrl._ctx.dt == pytest.approx(0.006)
     ctrl.step(0.008, q0)
     assert ctrl._ctx.dt == pytest.approx(0.001)
+
+
+# ----- the compiled paths of the checks ----------------------------------------------------------
+@pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed")
+@pytest.mark.parametrize("theta", [0.0, 0.35, -0.7])
+def test_compiled_fall_geometry_matches_numpy(robot, stance_kin, theta):
+    """The compiled support check gives the NumPy path's tilt, distance outside and decision."""
+    dets = [FallDetector(robot, 0.001, tau=0.005, jit=jit) for jit in (True, False)]
+    for det in dets:
+        det.reset(_tilted(0.0))
+    for k in range(200):
+        gyro = np.array([0.0, 0.2 * math.sin(0.05 * k), 0.0])
+        fast, ref = (det.update(stance_kin, gyro, _tilted(theta)) for det in dets)
+        assert fast == ref
+        assert dets[0].tilt == dets[1].tilt
+        assert dets[0].com_outside == pytest.approx(dets[1].com_outside, abs=1e-12)
+    for loaded in ((True, False), (False, True), (False, False)):
+        for det in dets:
+            det._tick = det.EVERY - 1
+            det.update(stance_kin, np.zeros(3), _tilted(0.0), loaded=loaded)
+        assert dets[0].com_outside == pytest.approx(dets[1].com_outside, abs=1e-12)
+
+
+@pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed")
+def test_compiled_encoder_checks_match_numpy_bit_for_bit(robot):
+    """Noise (filtering switched on), a spike, a NaN and a genuine jump through both paths:
+    the same joint vectors out and the same fault events."""
+    rng = np.random.default_rng(5)
+    checks = [SafetySupervisor(paper_stack(robot), encoder={"jit": jit}).encoders
+              for jit in (True, False)]
+    q0 = robot.posture()
+    for enc in checks:
+        enc.reset(q0)
+    knee = robot.joint_index("l_knee")
+    for k in range(1500):
+        q = q0 + 0.05 * math.sin(0.002 * k) + (rng.normal(0.0, 1e-3, robot.n) if k > 300 else 0.0)
+        if k == 200:
+            q[knee] += 0.3  # a spike
+        if k == 250:
+            q[3] = np.nan
+        if k >= 1200:
+            q[knee] += 0.2  # a genuine jump, accepted again after a while
+        outs = [enc.update(0.001 * k, q).copy() for enc in checks]
+        assert np.array_equal(outs[0], outs[1])
+    assert checks[0].filtering and checks[1].filtering
+    kinds = [[(e.kind, e.source, e.time_s) for e in enc.log.events] for enc in checks]
+    assert kinds[0] == kinds[1] and {"encoder_spike", "encoder_nonfinite", "encoder_noise"} <= {
+        k for k, _, _ in kinds[0]}
+    np.testing.assert_array_equal(checks[0].noise_std, checks[1].noise_std)
+
+
+@pytest.mark.parametrize(("gains", "aware"), [({}, True), ({"observer_hz": None}, False)])
+def test_encoder_noise_fallback_depends_on_the_regulator(robot, gains, aware):
+    """Under encoder noise the default regulator (noise observer) stays on and gets the
+    readings unfiltered; a regulator without observer is faded out and the readings are
+    low-passed (docs/robustness.md, "Encoder noise")."""
+    sup = SafetySupervisor(paper_stack(robot, zmp_gains=gains))
+    assert sup.noise_aware is aware
+    rng = np.random.default_rng(2)
+    q0 = robot.posture()
+    forces = {"left": np.full(4, 10.8), "right": np.full(4, 10.8)}
+    state = RobotState(0.0, q0, np.zeros(robot.n), forces, np.zeros(3), _tilted(0.0))
+    sup.reset(state, t=0.0)
+    for k in range(1, 400):
+        q = q0 + rng.normal(0.0, 2e-3, robot.n)
+        sup.step(RobotState(0.001 * k, q, np.zeros(robot.n), forces, np.zeros(3), _tilted(0.0)))
+    event = next(e for e in sup.faults.events if e.kind == "encoder_noise")
+    assert sup.encoders.filtering  # the noise is detected either way
+    if aware:
+        assert sup.gate.target == 1.0 and sup.gate.scale == 1.0
+        assert np.array_equal(sup.controller.kin.q, q)  # unfiltered
+        assert "unfiltered" in event.fallback
+    else:
+        assert sup.gate.target == 0.0 and sup.gate.scale < 1.0
+        assert not np.allclose(sup.controller.kin.q, q)  # low-passed
+        assert "low-passed" in event.fallback and "faded out" in event.fallback

@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from wbc import kernels
 from wbc.controller.sag import SagCompensation
 from wbc.exceptions import InvalidGain
 from wbc.model import Kinematics
@@ -93,6 +94,55 @@ def test_joint_subset_and_clamp(robot):
     assert np.all(np.delete(only_legs, idx) == 0.0)
     clamped = SagCompensation(robot, robot.servo_stiffness, max_offset=0.001).update(kin, None)
     assert np.abs(clamped).max() == pytest.approx(0.001)
+
+
+@pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed")
+@pytest.mark.parametrize("reference", SIDES)
+@pytest.mark.parametrize("seed", range(6))
+def test_compiled_model_compensation_matches_numpy(robot, random_postures, reference, seed):
+    """The compiled path (gravity from the CoM Jacobian, the soles' Jacobians from the joint
+    Jacobians) gives the NumPy path's offsets, torques and distribution to 1e-10, near the
+    stance and anywhere in the joint range (α clamped at 0 or 1 when the CoM leaves the segment
+    between the soles), with a joint subset and a clamp that binds."""
+    q = near_stance(robot, seed, 0.2) if seed % 2 else random_postures(robot, 1, seed)[0]
+    legs = [j for j in robot.joint_names if "hip" in j or "knee" in j] if seed == 5 else None
+    kw = {"max_offset": 0.004} if seed >= 4 else {}
+    fast, ref = (SagCompensation(robot, robot.servo_stiffness, joints=legs, **kw) for _ in range(2))
+    kin_jit = Kinematics(robot, reference, jit=True)
+    kin_np = Kinematics(robot, reference, jit=False)
+    for step in range(2):  # twice: the second update reuses the compiled path's cached views
+        q_k = q + 0.01 * step
+        kin_jit.update(q_k)
+        kin_np.update(q_k)
+        out = fast.update(kin_jit, None)
+        np.testing.assert_allclose(out, ref.update(kin_np, None), rtol=0, atol=1e-10)
+        np.testing.assert_allclose(fast.torque, ref.torque, rtol=1e-12, atol=1e-10)
+        assert fast.alpha == pytest.approx(ref.alpha, abs=1e-12)
+        np.testing.assert_allclose(fast.cop_shift, ref.cop_shift, rtol=0, atol=1e-12)
+    # switching the reference foot of the same kinematics refreshes the views
+    other = "right" if reference == "left" else "left"
+    kin_jit.set_reference_foot(other)
+    kin_np.set_reference_foot(other)
+    np.testing.assert_allclose(fast.update(kin_jit, None), ref.update(kin_np, None), rtol=0,
+                               atol=1e-10)
+
+
+def test_compiled_model_compensation_on_random_postures(robot, random_postures):
+    """Across the joint range, where the CoM often leaves the segment between the soles (α
+    clamped to 0 or 1), both paths give the same offsets and shares."""
+    if not kernels.HAVE_NUMBA:
+        pytest.skip("numba is not installed")
+    fast, ref = (SagCompensation(robot, robot.servo_stiffness) for _ in range(2))
+    kin_jit, kin_np = Kinematics(robot, jit=True), Kinematics(robot, jit=False)
+    alphas = []
+    for q in random_postures(robot, 40, seed=7):
+        kin_jit.update(q)
+        kin_np.update(q)
+        np.testing.assert_allclose(fast.update(kin_jit, None), ref.update(kin_np, None), rtol=0,
+                                   atol=1e-10)
+        assert fast.alpha == pytest.approx(ref.alpha, abs=1e-12)
+        alphas.append(ref.alpha)
+    assert 0.0 in alphas and 1.0 in alphas and any(0.0 < a < 1.0 for a in alphas)
 
 
 @pytest.mark.parametrize(

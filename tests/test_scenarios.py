@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from wbc import kernels
 from wbc.scenarios import Push, Scenario, ScenarioError, run_scenario
 from wbc.scenarios.log import read_csv
 
@@ -97,3 +98,25 @@ def test_the_default_regulator_behaves_with_sensor_noise():
     assert quiet["zmp_err_rms_m"] < 0.0025  # ≈ 1.5 mm, start included (0.7 mm: sensor noise)
     raw = run(0.0, observer_hz=None)
     assert raw["zmp_err_rms_m"] > 3 * quiet["zmp_err_rms_m"]
+
+
+@pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed")
+def test_the_runners_compiled_command_check_matches_numpy(robot):
+    """``kernels.command_check`` (the runner's per-tick check) flags exactly what the NumPy
+    expressions flag: NaN/inf, a joint past its range, a step faster than the joint speed."""
+    rng = np.random.default_rng(4)
+    lower, upper = robot.lower, robot.upper
+    max_step = robot.velocity_limit * 0.001
+    for k in range(400):
+        prev = np.clip(robot.posture() + rng.normal(0.0, 0.05, robot.n), lower, upper)
+        q = prev + rng.uniform(-1.2, 1.2, robot.n) * max_step
+        if k % 7 == 1:
+            q[rng.integers(robot.n)] = upper[3] + 0.01 if k % 2 else lower[0] - 0.01
+        if k % 11 == 2:
+            q[rng.integers(robot.n)] = np.nan if k % 2 else np.inf
+        finite = bool(np.all(np.isfinite(q)))
+        bad = bool(np.any(q < lower - 1e-12) or np.any(q > upper + 1e-12)
+                   or np.any(np.abs(q - prev) > max_step + 1e-12))
+        out = prev.copy()
+        assert kernels.command_check(q, out, lower, upper, max_step, 1e-12) == (finite, bad)
+        assert np.array_equal(out, q, equal_nan=True)

@@ -164,3 +164,28 @@ def test_derivative_reset_with_value_takes_it_as_last_sample():
     out = float(d.update(2.0))
     assert out == pytest.approx(d.alpha * (2.0 - 1.0) / DT)
     assert float(d.filtered) == pytest.approx(1.0 + d.alpha)
+
+
+def test_filters_can_keep_their_state_in_a_callers_buffer():
+    """With ``buffer`` the state lives in the caller's array (what a compiled kernel reads) and
+    the outputs are those of the filters with private state."""
+    rng = np.random.default_rng(5)
+    buf_lp, buf_fd = np.full(4, 7.0), np.full(8, 7.0)
+    lp, lp_ref = LowPass(3.0, 0.001, 2, buffer=buf_lp), LowPass(3.0, 0.001, 2)
+    fd, fd_ref = FilteredDerivative(20.0, 0.001, 2, buffer=buf_fd), FilteredDerivative(20.0, 0.001, 2)
+    np.testing.assert_array_equal(buf_fd, 0.0)  # zeroed on construction
+    for _ in range(50):
+        x = rng.normal(size=2)
+        np.testing.assert_array_equal(lp.update(x), lp_ref.update(x))
+        np.testing.assert_array_equal(fd.update(x), fd_ref.update(x))
+    np.testing.assert_array_equal(buf_lp[:2], lp.value)
+    np.testing.assert_array_equal(buf_fd[:2], fd.filtered)
+    np.testing.assert_array_equal(buf_fd[6:8], fd.value)
+    assert np.shares_memory(lp.value, buf_lp) and np.shares_memory(fd.value, buf_fd)
+
+
+@pytest.mark.parametrize("buffer", [np.zeros(3), np.zeros(4, dtype=np.float32), np.zeros((2, 2)),
+                                    np.zeros(8)[::2], [0.0] * 4])
+def test_a_bad_filter_buffer_raises_sensor_error(buffer):
+    with pytest.raises(SensorError, match="buffer"):
+        LowPass(3.0, 0.001, 2, buffer=buffer)

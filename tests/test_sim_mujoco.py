@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from wbc import kernels
 from wbc.exceptions import InvalidConfiguration, ModelError, WbcError
 from wbc.model.robot import SIDES, RobotModel
 from wbc.sim import RobotInterface, RobotState
@@ -158,6 +159,68 @@ def test_force_noise_is_seeded(robot: RobotModel) -> None:
         t = noiseless.true_forces()
         true.append(np.concatenate([t["left"], t["right"]]))
     assert np.std(a[:, :8] - np.array(true)) == pytest.approx(0.5, rel=0.2)
+
+
+@pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed")
+@pytest.mark.parametrize("noise", [False, True])
+def test_compiled_io_matches_the_reference_path(robot: RobotModel, noise: bool) -> None:
+    """The compiled pad-force readout and command (``jit=True``) give the reference path's
+    (``mj_contactForce`` per contact, NumPy clip) readings and clip counts bit for bit, through
+    a push, out-of-range commands and noise; readings are fresh copies on every call."""
+    kw = {"force_noise_std": 0.3, "encoder_noise_std": 5e-4} if noise else {}
+    fast, ref = MujocoRobot(robot, jit=True, **kw), MujocoRobot(robot, jit=False, **kw)
+    knee = robot.joint_index("l_knee")
+    for s in (fast, ref):
+        s.settle(0.2)
+        s.push([12.0, 4.0, 0.0], s.time + 0.05, 0.1)
+    for k in range(300):
+        a, b = fast.read(), ref.read()
+        assert a.t == b.t
+        for x, y in ((a.q, b.q), (a.dq, b.dq), (a.gyro, b.gyro), (a.accel, b.accel)):
+            assert np.array_equal(x, y)
+        assert all(np.array_equal(a.forces[side], b.forces[side]) for side in SIDES)
+        a.q[:] = np.nan  # the caller's copy: the next read is unaffected
+        a.forces["left"][:] = -1.0
+        assert np.array_equal(fast.read().q, b.q)
+        assert np.array_equal(fast.read().forces["left"], b.forces["left"])
+        cmd = b.q + 0.002 * np.sin(k + np.arange(robot.n))
+        if k % 50 == 7:
+            cmd[knee] = robot.upper[knee] + 0.1
+        fast.command(cmd)
+        ref.command(cmd)
+        assert np.array_equal(fast.q_ref, ref.q_ref)
+        fast.step()
+        ref.step()
+    assert fast.clipped_commands == ref.clipped_commands > 0
+    assert fast.clipped_per_joint[knee] == 6
+    assert np.array_equal(fast.clipped_per_joint, ref.clipped_per_joint)
+    assert all(np.array_equal(fast.true_forces()[side], ref.true_forces()[side]) for side in SIDES)
+    with pytest.raises(InvalidConfiguration):
+        fast.command(np.full(robot.n, np.inf))
+    assert np.array_equal(fast.q_ref, ref.q_ref)  # a rejected command changes nothing
+
+
+def test_readings_through_index_arrays_match_the_views(robot: RobotModel) -> None:
+    """A model whose joints are not one contiguous block of ``qpos`` is read through index
+    arrays instead of views: the same readings and commands."""
+    from wbc.sim.mujoco_backend import _view_or_index
+
+    x = np.arange(10.0)
+    assert np.shares_memory(_view_or_index(x, np.arange(3, 7)), x)
+    assert _view_or_index(x, np.array([3, 5, 4])) is None
+    views, fancy = MujocoRobot(robot), MujocoRobot(robot)
+    fancy._qpos_view = fancy._qvel_view = fancy._ctrl_view = None
+    for s in (views, fancy):
+        s.settle(0.1)
+    for k in range(20):
+        a, b = views.read(), fancy.read()
+        assert np.array_equal(a.q, b.q) and np.array_equal(a.dq, b.dq)
+        cmd = a.q + 0.001 * k
+        views.command(cmd)
+        fancy.command(cmd)
+        assert np.array_equal(views.q_ref, fancy.q_ref)
+        views.step()
+        fancy.step()
 
 
 def test_time_advances_by_dt(robot: RobotModel) -> None:

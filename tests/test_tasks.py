@@ -209,6 +209,23 @@ def test_posture_step_is_exact(robot):
     np.testing.assert_allclose(task.error, 0.0, atol=1e-12)
 
 
+
+def test_posture_target_at_reset_is_the_posture_clipped_into_the_range(robot):
+    """A joint resting on its stop can read past its range (the waist in simulation); the
+    captured target is the posture clipped into the range, an explicit target is kept."""
+    q = robot.posture()
+    w = robot.joint_index("waist_pitch")
+    q[w] = robot.lower[w] - 0.002
+    knee = robot.joint_index("l_knee")
+    kin = kinematics(robot, q)  # the encoder reading past the stop
+    task = PostureTask(robot, joints=("waist_pitch", "l_knee"))
+    task.reset(kin)
+    np.testing.assert_array_equal(task.desired, [robot.lower[w], q[knee]])
+    task.set_target([robot.lower[w] - 0.002, 0.3])
+    task.reset(kin)  # a target already set stays
+    np.testing.assert_array_equal(task.desired, [robot.lower[w] - 0.002, 0.3])
+
+
 # ----- FrameTask modes -------------------------------------------------------------------
 def test_frame_modes_give_6_3_3_rows_of_the_same_jacobian(robot):
     kin = kinematics(robot, near_stance(robot, 10))

@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 
+from wbc import kernels
 from wbc.controller import (
     REGULATORS,
     PaperPD,
@@ -371,3 +372,133 @@ def test_observer_and_switch_bad_settings_raise():
         VelocityDampingIntegral(noise_band=(6e-5, 2e-5))
     with pytest.raises(InvalidGain):
         VelocityDampingIntegral(kv_noisy=-1.0)
+
+
+# ----- the ZMP-rate term, gains as attributes, the compiled update -----------------------
+def test_zmp_rate_term_is_the_paper_pds_derivative(estimator):
+    """kd injects kd · d/dt LP(ε) through the same filters as ``PaperPD``'s derivative term."""
+    reg = VelocityDampingIntegral(kv=0.0, ki=0.0, kd=0.1, dt=DT)
+    pd = PaperPD(kp=0.0, kd=0.1, dt=DT)
+    com = np.array([0.0, 0.0, 0.3])
+    out, ref = [], []
+    for k in range(1500):
+        m = front_heavy(estimator, 0.02 * min(k * DT / 0.5, 1.0))  # a ramp, then held
+        out.append(reg.update(m, com, DT)[0])
+        ref.append(pd.update(m, com, DT)[0])
+    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-15)
+    # the ramp's error rate is −0.04 m/s: the term leans back (negative) while the ZMP moves
+    assert min(out) < -0.6 * 0.1 * 0.04 and abs(out[-1]) < 0.1 * abs(min(out))
+
+
+def test_gains_are_checked_when_assigned():
+    reg = VelocityDampingIntegral()
+    reg.kv, reg.kd, reg.tau = 1.5, -0.02, 2.0
+    assert (reg.kv, reg.kd, reg.tau) == (1.5, -0.02, 2.0)
+    for name, value in (("kv", -1.0), ("ki", float("nan")), ("tau", 0.0), ("kd", "x")):
+        with pytest.raises(InvalidGain):
+            setattr(reg, name, value)
+    with pytest.raises(InvalidGain):
+        PaperPD().kp = float("inf")
+
+
+def test_integral_and_rate_terms_fade_out_under_encoder_noise(estimator):
+    """Above the noise band the integral and the ZMP-rate term use ki_noisy, kd_noisy (0):
+    with the observer's lag they would drive a limit cycle. The integral then only leaks."""
+    rng = np.random.default_rng(7)
+    reg = VelocityDampingIntegral(ki=5.0, kd=0.1, dt=DT)
+    m = front_heavy(estimator, 0.01)
+
+    def tick():
+        return reg.update(m, np.array([0.0, 0.0, 0.3]) + rng.normal(0.0, 2e-4, 3), DT)
+
+    for _ in range(1000):
+        tick()
+    assert reg.noise_weight == 1.0
+    start = reg.integral[0]
+    assert start < 0.0  # it integrated while the noise meter was rising
+    weights = []
+    for _ in range(500):
+        tick()
+        weights.append(reg.noise_weight)
+    assert min(weights) == 1.0
+    assert reg.integral[0] == pytest.approx(start * (1.0 - DT / reg.tau) ** 500, rel=1e-9)
+
+
+def _realistic_inputs(seed: int, encoder_noise: float, ticks: int = 3000):
+    """A standing sway with a push, encoder noise, sole forces with noise, and every 97th tick
+    an unloaded (invalid) ZMP measurement."""
+    rng = np.random.default_rng(seed)
+    est = ZmpEstimator(HOAP3_SENSOR_XY, HOAP3_SENSOR_XY)
+    out = []
+    for k in range(ticks):
+        t = k * DT
+        shift = 0.012 * math.sin(2 * math.pi * 0.9 * t) + (0.02 if 1.0 < t < 1.1 else 0.0)
+        com = np.array([0.004 * math.sin(2 * math.pi * 0.9 * t - 0.5), 0.002 * math.cos(t),
+                        0.25]) + rng.normal(0.0, encoder_noise, 3)
+        front = 20.0 * (1.0 + shift / X_SENSOR)
+        f = np.array([front, front, 40.0 - front, 40.0 - front]) / 2.0 + rng.normal(0, 0.3, 4)
+        zmp = est.update(np.zeros(4), np.zeros(4)) if k % 97 == 5 else est.update(f, f * 0.9)
+        out.append((zmp, com))
+    return out
+
+
+@pytest.mark.skipif(not kernels.ENABLED, reason="compiled kernels off")
+@pytest.mark.parametrize("encoder_noise", [0.0, 4e-5, 2e-4], ids=["clean", "in_band", "noisy"])
+@pytest.mark.parametrize("make", [
+    lambda: VelocityDampingIntegral(ki=5.0, kd=0.1, ell_max=0.015),
+    lambda: VelocityDampingIntegral(),
+    lambda: VelocityDampingIntegral(kd=-0.05, observer_hz=None),
+    lambda: PaperPD(),
+], ids=["all_terms", "default", "no_observer", "paper"])
+def test_compiled_update_matches_the_numpy_path(make, encoder_noise):
+    """One compiled call per tick (after the filters are initialised) gives the NumPy path's
+    output, integral and noise weight over 3000 ticks with noise, invalid ticks and a reset."""
+    fast, ref = make(), make()
+    if isinstance(fast, VelocityDampingIntegral) and fast.observer is not None:
+        fast.observer.zmp_model = ref.observer.zmp_model = encoder_noise == 4e-5
+    calls = []
+    real = kernels.damping_update if isinstance(fast, VelocityDampingIntegral) else kernels.paper_pd_update
+
+    def spy(*args):
+        calls.append(1)
+        return real(*args)
+
+    worst = 0.0
+    for k, (zmp, com) in enumerate(_realistic_inputs(11, encoder_noise)):
+        if k == 1700:
+            fast.reset()
+            ref.reset()
+        name = "damping_update" if real is kernels.damping_update else "paper_pd_update"
+        setattr(kernels, name, spy)
+        try:
+            a = fast.update(zmp, com, DT).copy()
+        finally:
+            setattr(kernels, name, real)
+        with kernels.disabled():
+            b = ref.update(zmp, com, DT).copy()
+        worst = max(worst, float(np.abs(a - b).max()))
+        if isinstance(fast, VelocityDampingIntegral):
+            assert fast.noise_weight == pytest.approx(ref.noise_weight, abs=1e-12)
+            np.testing.assert_allclose(fast.integral, ref.integral, rtol=0, atol=1e-12)
+    assert worst <= 1e-10
+    assert len(calls) >= 3000 - 4  # all but the first tick(s) after construction and reset
+    assert np.abs(b).max() > 1e-4  # the inputs exercise the regulator
+
+
+@pytest.mark.skipif(not kernels.ENABLED, reason="compiled kernels off")
+def test_rate_term_switched_on_while_running_matches_the_numpy_path():
+    """The ZMP-rate filters run only while kd or kd_noisy is set; switched on mid-run they
+    start from their first sample on both paths."""
+    fast, ref, plain = (VelocityDampingIntegral() for _ in range(3))
+    worst, rate = 0.0, 0.0
+    for k, (zmp, com) in enumerate(_realistic_inputs(12, 0.0, ticks=2000)):
+        if k == 800:
+            fast.kd = ref.kd = 0.1
+            assert not fast._error.initialised
+        a = fast.update(zmp, com, DT).copy()
+        with kernels.disabled():
+            b = ref.update(zmp, com, DT).copy()
+        worst = max(worst, float(np.abs(a - b).max()))
+        rate = max(rate, float(np.abs(a - plain.update(zmp, com, DT)).max()))
+    assert fast._error.initialised and worst <= 1e-10
+    assert rate > 1e-4  # the term is on after the switch (0.1 s × the sway's ZMP rate)

@@ -483,6 +483,15 @@ def _pinv_t(Jt, damping, threshold, tol, Jpt, Jpd, G, U, W):
 
 
 @_njit
+def _unit_column(J, i):
+    """The column of the one non-zero entry of row i of a selection matrix."""
+    for k in range(J.shape[1]):
+        if J[i, k] != 0.0:
+            return k
+    return 0
+
+
+@_njit
 def solve_level(J, e, r, Jt_all, Jpt_all, dq, damping, threshold, rank_tol, work):
     """One task level of ``RecursiveSolver`` (rows r..r+m of the stacked buffers).
 
@@ -494,11 +503,18 @@ def solve_level(J, e, r, Jt_all, Jpt_all, dq, damping, threshold, rank_tol, work
     """
     m, n = J.shape
     scale = 0.0
+    select = True  # every row a unit selection row (a posture task's): J x = x[column]
     for i in range(m):
+        ones = 0
         for k in range(n):
-            a = abs(J[i, k])
+            v = J[i, k]
+            a = abs(v)
             if a > scale:
                 scale = a
+            if v != 0.0:
+                ones += 1 if v == 1.0 else 2
+        if ones != 1:
+            select = False
         if not math.isfinite(e[i]):
             return 1
     if not math.isfinite(scale):
@@ -508,6 +524,11 @@ def solve_level(J, e, r, Jt_all, Jpt_all, dq, damping, threshold, rank_tol, work
     if r > 0:
         A = work[: m * r].reshape((m, r))  # A = J [J̃^† …] (m, r)
         for i in range(m):
+            if select:  # the sum below is exactly this one term: the same values
+                c = _unit_column(J, i)
+                for j in range(r):
+                    A[i, j] = Jpt_all[j, c]
+                continue
             for j in range(r):
                 s = 0.0
                 for k in range(n):
@@ -553,6 +574,9 @@ def solve_level(J, e, r, Jt_all, Jpt_all, dq, damping, threshold, rank_tol, work
             step = Jpd
     res = work[: m]  # e − J Δq (A, G are no longer needed; Jpd lies beyond them)
     for i in range(m):
+        if select:
+            res[i] = e[i] - dq[_unit_column(J, i)]
+            continue
         s = 0.0
         for k in range(n):
             s += J[i, k] * dq[k]
@@ -897,7 +921,497 @@ def zmp_estimate(fl, fr, pos_l, pos_r, R_l, R_r, neg_tol, limit, min_load, out):
 # ----- the ZMP regulators (compiled updates) ----------------------------------------------------
 
 
+@_njit
+def paper_pd_update(error, p, s):
+    """``PaperPD.update`` once its filters are initialised. p = [kp, kd, α_ε, α_ε̇, 1/dt];
+    s = [output (2) | ε low-pass y, tmp (2 × 2) | derivative y, tmp, prev, d (4 × 2)]."""
+    for i in range(2):
+        t = error[i] - s[2 + i]
+        t *= p[2]
+        s[4 + i] = t
+        s[2 + i] += t
+    lowpass_derivative(s[2:4], s[6:8], s[8:10], s[10:12], s[12:14], p[3], p[4])
+    for i in range(2):
+        s[i] = p[0] * s[2 + i]
+        s[i] += p[1] * s[12 + i]
+
+
+@_njit
+def damping_update(com, error, valid, dt, has_observer, observer_model, p, s):
+    """``VelocityDampingIntegral.update`` once its filters are initialised, in one call.
+
+    p = [kv, ki, tau, ell_max, kv_noisy, noise_lo, noise_hi, kd, α_v, 1/dt, meter_b, clip²,
+    l1, l2, l3, α_ε, α_ε̇, 1/dt, ki_noisy, kd_noisy, rate term on]; s = [output, integral (2 each) | CoM
+    derivative y, tmp, prev, d (4 × 2) | noise meter: last two samples (4), variance |
+    observer position, velocity, bias (3 × 2) | blend (2) | noise weight | ε low-pass y, tmp
+    (2 × 2) | ε derivative y, tmp, prev, d (4 × 2)]. The arithmetic is the NumPy path's, in its
+    order (the two agree to the last bit).
+    """
+    lowpass_derivative(com[:2], s[4:6], s[6:8], s[8:10], s[10:12], p[8], p[9])
+    velocity = s[10:12]
+    kv = p[0]
+    ki = p[1]
+    kd = p[7]
+    if has_observer:
+        d2x = com[0] - 2.0 * s[12] + s[14]
+        d2y = com[1] - 2.0 * s[13] + s[15]
+        sq = 0.5 * (d2x * d2x + d2y * d2y)
+        if p[11] < sq:
+            sq = p[11]
+        s[16] += p[10] * (sq / 6.0 - s[16])
+        s[14] = s[12]
+        s[15] = s[13]
+        s[12] = com[0]
+        s[13] = com[1]
+        w = (math.sqrt(s[16]) - p[5]) / (p[6] - p[5])
+        if 0.0 > w:
+            w = 0.0
+        if 1.0 < w:
+            w = 1.0
+        s[25] = w
+        cz = com[2]
+        if 0.05 > cz:
+            cz = 0.05
+        w2 = 9.81 / cz
+        model = observer_model and valid
+        for i in range(2):
+            e = com[i] - s[17 + i]
+            accel = s[21 + i]
+            if model:
+                accel += w2 * (s[17 + i] + error[i])
+            s[17 + i] += dt * (s[19 + i] + p[12] * e)
+            s[19 + i] += dt * (accel + p[13] * e)
+            s[21 + i] += (dt * p[14]) * e
+        if w > 0.0:
+            for i in range(2):
+                s[23 + i] = (1.0 - w) * s[10 + i]
+                s[23 + i] += w * s[19 + i]
+            velocity = s[23:25]
+            kv = (1.0 - w) * kv + w * p[4]
+            ki = (1.0 - w) * ki + w * p[18]
+            kd = (1.0 - w) * kd + w * p[19]
+    damping_integral(velocity, s[2:4], error, valid, dt, p[2], ki, kv, p[3], s[0:2])
+    if p[20] != 0.0:
+        for i in range(2):
+            t = error[i] - s[26 + i]
+            t *= p[15]
+            s[28 + i] = t
+            s[26 + i] += t
+        lowpass_derivative(s[26:28], s[30:32], s[32:34], s[34:36], s[36:38], p[16], p[17])
+        for i in range(2):
+            s[i] += kd * s[36 + i]
+
+
 # ----- the tick (controller, range check) -------------------------------------------------------
+
+RANGE_TOL = 1e-12
+"""[rad] A step that leaves a joint's range by at most this is rounding (a task holding the
+joint at its limit lands 1e-16 beyond it half the time): it is set onto the limit instead of
+holding the joint by a lock level and solving again (``solve_in_range``)."""
+
+
+@_njit
+def _solve_locked(count, J1, e1, J2, e2, J3, e3, J4, e4, e_id, has_identity, lock_J, lock_e,
+                  nlock, state, rows, damping, threshold, rank_tol):
+    """``solve_1`` … ``solve_4`` (``count`` task levels, 0 to 4) below a first level of
+    ``nlock`` rows ``lock_J[:nlock]``, ``lock_e[:nlock]`` (none when ``nlock`` is 0)."""
+    dq, Jt, Jpt, work = _state_views(state, rows, lock_J.shape[1])
+    dq[:] = 0.0
+    r = 0
+    if nlock > 0:
+        if solve_level(lock_J[:nlock], lock_e[:nlock], r, Jt, Jpt, dq, damping, threshold,
+                       rank_tol, work):
+            return 1
+        r += nlock
+    if count > 0:
+        if solve_level(J1, e1, r, Jt, Jpt, dq, damping, threshold, rank_tol, work):
+            return 1
+        r += J1.shape[0]
+    if count > 1:
+        if solve_level(J2, e2, r, Jt, Jpt, dq, damping, threshold, rank_tol, work):
+            return 1
+        r += J2.shape[0]
+    if count > 2:
+        if solve_level(J3, e3, r, Jt, Jpt, dq, damping, threshold, rank_tol, work):
+            return 1
+        r += J3.shape[0]
+    if count > 3:
+        if solve_level(J4, e4, r, Jt, Jpt, dq, damping, threshold, rank_tol, work):
+            return 1
+        r += J4.shape[0]
+    return _finish(r, e_id, has_identity, Jt, Jpt, dq, work)
+
+
+@_njit
+def solve_in_range(count, J1, e1, J2, e2, J3, e3, J4, e4, e_id, has_identity, state, rows,
+                   damping, threshold, rank_tol, q, lower, upper, lock):
+    """``WholeBodyController._solve_in_range`` for 0 to 4 task levels, in one call.
+
+    Solve the stack (Δq into ``state``, see ``RecursiveSolver``); while ``q + Δq`` leaves
+    ``[lower, upper]`` by more than ``RANGE_TOL`` (up to three times), hold the joints that
+    leave it (and those already held) at ``clip(q + Δq)`` by a selection level above all tasks
+    and solve again; then set the step of a joint not held that leaves the range by rounding
+    only (≤ ``RANGE_TOL``) onto its limit. The same
+    arithmetic, in the same order, as the NumPy loop. Unused ``J``/``e`` arguments are
+    placeholders of the same types. ``lock`` (≥ n² + 2n) is scratch. Returns (0, number of
+    joints held), or (1, 0) when a solve needs the NumPy path (the caller redoes it all).
+    """
+    n = q.shape[0]
+    lock_J = lock[: n * n].reshape((n, n))
+    lock_e = lock[n * n : n * n + n]
+    held = lock[n * n + n : n * n + 2 * n]  # 1.0: held at the range limit
+    dq = state[:n]
+    if _solve_locked(count, J1, e1, J2, e2, J3, e3, J4, e4, e_id, has_identity, lock_J,
+                     lock_e, 0, state, rows, damping, threshold, rank_tol):
+        return 1, 0
+    nheld = 0
+    for i in range(n):
+        held[i] = 0.0
+    tol = RANGE_TOL
+    for _ in range(3):
+        k = 0
+        changed = False
+        for i in range(n):
+            x = q[i] + dq[i]
+            out = x < lower[i] - tol or x > upper[i] + tol or held[i] != 0.0
+            if out:
+                k += 1
+                if held[i] == 0.0:
+                    changed = True
+        if k == 0 or (nheld > 0 and not changed):
+            break
+        row = 0
+        for i in range(n):  # the selection level, from this Δq (before the solve rewrites it)
+            x = q[i] + dq[i]
+            if x < lower[i] - tol or x > upper[i] + tol or held[i] != 0.0:
+                held[i] = 1.0
+                for j in range(n):
+                    lock_J[row, j] = 0.0
+                lock_J[row, i] = 1.0
+                lock_e[row] = min(max(x, lower[i]), upper[i]) - q[i]
+                row += 1
+        nheld = k
+        if _solve_locked(count, J1, e1, J2, e2, J3, e3, J4, e4, e_id, has_identity, lock_J,
+                         lock_e, nheld, state, rows, damping, threshold, rank_tol):
+            return 1, 0
+    for i in range(n):  # a joint not held that the step leaves its range by rounding only
+        if held[i] == 0.0:
+            x = q[i] + dq[i]
+            if lower[i] - tol <= x < lower[i]:
+                dq[i] = lower[i] - q[i]
+            elif upper[i] < x <= upper[i] + tol:
+                dq[i] = upper[i] - q[i]
+    return 0, nheld
+
+
+@_njit
+def paper_tick(R, p, Rd, pd, feet_gain, feet_velocity, dt, feet_error, feet_e, J_feet, J_com,
+               e_com, q_kin, q_med, minus_beta, jl_scale, jl_error, state, rows, damping,
+               threshold, rank_tol, q, lower, upper, lock, q_prev, max_step, q_ref, dq_out):
+    """The rest of a tick of the paper's stack (feet ≻ CoM ≻ joint limits) once the CoM
+    task's level is known, in one call: the feet task's error (``pose_task``), the joint-limit
+    task's (``joint_limit_error``), the solve with the range check (``solve_in_range``) and the
+    command limits (``apply_limits``) — the same kernels in the same order as the separate
+    calls. Returns (status, joints held, joints clamped, speed scale): status 0; 1 when the
+    solve needs the NumPy path, 2 when Δq is not finite (the task errors are then written,
+    nothing else is final: the caller redoes the solve and the limits)."""
+    pose_task(R, p, Rd, pd, feet_gain, feet_velocity, dt, 0, 6, feet_error, feet_e)
+    joint_limit_error(q_kin, q_med, minus_beta, jl_scale, jl_error)
+    status, held = solve_in_range(2, J_feet, feet_e, J_com, e_com, J_feet, feet_e, J_feet, feet_e,
+                                  jl_error, True, state, rows, damping, threshold, rank_tol, q,
+                                  lower, upper, lock)
+    if status:
+        return 1, 0, 0, 1.0
+    saturated, scale = apply_limits(q, state[: q.shape[0]], lower, upper, q_prev, max_step,
+                                    q_ref, dq_out)
+    if saturated < 0:
+        return 2, held, 0, 1.0
+    return 0, held, saturated, scale
+
+
+@_njit
+def default_tick(R, p, Rd, pd, feet_gain, feet_velocity, dt, feet_error, feet_e, J_feet, J_com,
+                 e_com, post_desired, q_kin, post_index, post_gain, post_error, post_e, J_post,
+                 Jall, mask_f, mask_ref, R_fw, p_fw, R_ref, p_ref, R_f, p_f, J_f, Rd_f, pd_f,
+                 frame_gain, frame_velocity, rows0, rows1, frame_error, frame_e, q_med,
+                 minus_beta, jl_scale, jl_error, state, rows, damping, threshold, rank_tol, q,
+                 lower, upper, lock, Jcom_w, com_w, R_sag, p_l, p_r, masks, weight, inv_k,
+                 max_offset, torque, offset, shift, dq_total, q_prev, max_step, q_ref, dq_out):
+    """The rest of a tick of the default stack (feet ≻ CoM ≻ posture ≻ frame ≻ joint limits,
+    model sag compensation) once the CoM task's level is known, in one call: the feet,
+    posture, frame (``reference_frame`` then ``pose_task``) and joint-limit errors, the solve
+    with the range check (``solve_in_range``), the sag offsets (``sag_model``) added to Δq and
+    the command limits (``apply_limits``) — the kernels of the separate calls, so the same
+    command. Returns (status, joints held, joints clamped, speed scale, sag's left share α):
+    status 0; 1 when the solve needs the NumPy path, 2 when Δq is not finite (the task errors
+    are then written, nothing else is final: the caller redoes the solve and the rest)."""
+    pose_task(R, p, Rd, pd, feet_gain, feet_velocity, dt, 0, 6, feet_error, feet_e)
+    posture_error(post_desired, q_kin, post_index, post_gain, post_error, post_e)
+    reference_frame(Jall, mask_f, mask_ref, R_fw, p_fw, R_ref, p_ref, R_f, p_f, J_f)
+    pose_task(R_f, p_f, Rd_f, pd_f, frame_gain, frame_velocity, dt, rows0, rows1, frame_error,
+              frame_e)
+    joint_limit_error(q_kin, q_med, minus_beta, jl_scale, jl_error)
+    status, held = solve_in_range(4, J_feet, feet_e, J_com, e_com, J_post, post_e,
+                                  J_f[rows0:rows1], frame_e, jl_error, True, state, rows, damping,
+                                  threshold, rank_tol, q, lower, upper, lock)
+    if status:
+        return 1, 0, 0, 1.0, 0.5
+    n = q.shape[0]
+    dq = state[:n]
+    if not all_within(dq, math.inf):
+        return 2, held, 0, 1.0, 0.5
+    alpha = sag_model(Jall, Jcom_w, com_w, R_sag, p_l, p_r, masks, weight, inv_k, max_offset,
+                      torque, offset, shift)
+    for i in range(n):
+        dq_total[i] = dq[i] + offset[i]
+    saturated, scale = apply_limits(q, dq_total, lower, upper, q_prev, max_step, q_ref, dq_out)
+    if saturated < 0:
+        return 2, held, 0, 1.0, alpha
+    return 0, held, saturated, scale, alpha
 
 
 # ----- sag compensation, posture tasks, safety ---------------------------------------------------
+
+
+@_njit
+def sag_model(J, Jcom, com, R_ref, p_l, p_r, masks, weight, inv_k, max_offset, torque, offset,
+              shift):
+    """The model-based sag compensation (``SagCompensation``, ``forces="model"``) in one call.
+
+    From Pinocchio's joint Jacobians ``J`` (6, nv, world frame), the CoM Jacobian ``Jcom``
+    (3, nv) and CoM ``com`` of the same update, the reference sole's world rotation ``R_ref``
+    (up = its z column) and the soles' origins ``p_l``, ``p_r``, their support ``masks``
+    (2, n): ``torque = weight · J_comᵀ up − Σ_feet J_footᵀ w_foot`` (the generalized gravity
+    of a floating base is ``−M J_comᵀ g``), ``offset = clip(torque · inv_k, ±max_offset)``,
+    ``shift`` the CoP shift δ; returns the left share α.
+    """
+    n = torque.shape[0]
+    nv = J.shape[1]
+    b = nv - n
+    u0, u1, u2 = R_ref[0, 2], R_ref[1, 2], R_ref[2, 2]
+    d0, d1, d2 = p_l[0] - p_r[0], p_l[1] - p_r[1], p_l[2] - p_r[2]
+    s = d0 * u0 + d1 * u1 + d2 * u2
+    d0 -= s * u0
+    d1 -= s * u1
+    d2 -= s * u2
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    if dd < 1e-12:
+        alpha = 0.5
+    else:
+        alpha = ((com[0] - p_r[0]) * d0 + (com[1] - p_r[1]) * d1 + (com[2] - p_r[2]) * d2) / dd
+        if 0.0 > alpha:
+            alpha = 0.0
+        if 1.0 < alpha:
+            alpha = 1.0
+    beta = 1.0 - alpha
+    c0 = com[0] - alpha * p_l[0] - beta * p_r[0]
+    c1 = com[1] - alpha * p_l[1] - beta * p_r[1]
+    c2 = com[2] - alpha * p_l[2] - beta * p_r[2]
+    s = c0 * u0 + c1 * u1 + c2 * u2
+    c0 -= s * u0
+    c1 -= s * u1
+    c2 -= s * u2
+    shift[0], shift[1], shift[2] = c0, c1, c2
+    f0, f1, f2 = weight * u0, weight * u1, weight * u2
+    m0 = c1 * f2 - c2 * f1
+    m1 = c2 * f0 - c0 * f2
+    m2 = c0 * f1 - c1 * f0
+    # per foot: the force f and the moment about the world origin p × f + m (scaled by the share)
+    pl0 = p_l[1] * f2 - p_l[2] * f1 + m0
+    pl1 = p_l[2] * f0 - p_l[0] * f2 + m1
+    pl2 = p_l[0] * f1 - p_l[1] * f0 + m2
+    pr0 = p_r[1] * f2 - p_r[2] * f1 + m0
+    pr1 = p_r[2] * f0 - p_r[0] * f2 + m1
+    pr2 = p_r[0] * f1 - p_r[1] * f0 + m2
+    for j in range(n):
+        c = b + j
+        v0, v1, v2 = J[0, c], J[1, c], J[2, c]
+        w0, w1, w2 = J[3, c], J[4, c], J[5, c]
+        tau = weight * (Jcom[0, c] * u0 + Jcom[1, c] * u1 + Jcom[2, c] * u2)
+        fv = f0 * v0 + f1 * v1 + f2 * v2
+        if masks[0, j] != 0.0:
+            tau -= alpha * (fv + pl0 * w0 + pl1 * w1 + pl2 * w2)
+        if masks[1, j] != 0.0:
+            tau -= beta * (fv + pr0 * w0 + pr1 * w1 + pr2 * w2)
+        torque[j] = tau
+        o = tau * inv_k[j]
+        if o < -max_offset:
+            o = -max_offset
+        if o > max_offset:
+            o = max_offset
+        offset[j] = o
+    return alpha
+
+
+@_njit
+def pad_forces(geom, efc_address, dim, efc_force, floor, pad_slot, pyramidal, out):
+    """Per force-sensor pad, the sum of the normal forces of its floor contacts (negative
+    normals count 0), as ``mj_contactForce`` gives them: ``out`` (pads,) is overwritten.
+
+    ``geom`` (ncon, 2), ``efc_address``, ``dim``: the contacts; ``efc_force``: the constraint
+    forces; ``pad_slot[geom]``: the pad's index in ``out`` or −1; ``pyramidal``: the friction
+    cone (the normal force is then the sum of the ``2 (dim − 1)`` pyramid edges).
+    """
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+    for i in range(geom.shape[0]):
+        g0 = geom[i, 0]
+        g1 = geom[i, 1]
+        if g0 == floor:
+            other = g1
+        elif g1 == floor:
+            other = g0
+        else:
+            continue
+        slot = pad_slot[other]
+        if slot < 0:
+            continue
+        adr = efc_address[i]
+        f = 0.0
+        if adr >= 0:
+            if pyramidal and dim[i] > 1:
+                for k in range(2 * (dim[i] - 1)):
+                    f += efc_force[adr + k]
+            else:
+                f = efc_force[adr]
+        if not 0.0 > f:
+            out[slot] += f
+
+
+@_njit
+def command_clip(q, lo, hi, tol, ctrl, act, clipped):
+    """``ctrl[act] = clip(q, lo, hi)`` and ``clipped += (q beyond [lo, hi] by more than tol)``;
+    returns how many joints were beyond, or −1 (nothing written) if ``q`` is not finite."""
+    n = q.shape[0]
+    for i in range(n):
+        if not math.isfinite(q[i]):
+            return -1
+    out = 0
+    for i in range(n):
+        v = q[i]
+        if v < lo[i] - tol or v > hi[i] + tol:
+            clipped[i] += 1
+            out += 1
+        if v < lo[i]:
+            v = lo[i]
+        if v > hi[i]:
+            v = hi[i]
+        ctrl[act[i]] = v
+    return out
+
+
+@_njit
+def command_check(q_ref, q_prev, lower, upper, max_step, tol):
+    """The scenario runner's check of one command, then ``q_prev[:] = q_ref``: returns
+    (finite, beyond the joint range or the joint speeds by more than ``tol``)."""
+    finite = True
+    bad = False
+    for i in range(q_ref.shape[0]):
+        v = q_ref[i]
+        if not math.isfinite(v):
+            finite = False
+        if v < lower[i] - tol or v > upper[i] + tol or abs(v - q_prev[i]) > max_step[i] + tol:
+            bad = True
+        q_prev[i] = v
+    return finite, bad
+
+
+@_njit
+def encoder_accept(q, accepted, band, ok, hist, h):
+    """``ok = |q − accepted| ≤ band`` (NaN: not ok); when every joint is ok, ``accepted = q``
+    and ``hist[h] = accepted``. Returns whether every joint was ok (`EncoderPlausibility`)."""
+    good = True
+    for i in range(q.shape[0]):
+        v = abs(q[i] - accepted[i]) <= band[i]
+        ok[i] = v
+        if not v:
+            good = False
+    if good:
+        for i in range(q.shape[0]):
+            accepted[i] = q[i]
+            hist[h, i] = q[i]
+    return good
+
+
+@_njit
+def encoder_noise(hist, h, var, scale, step, since, margin, sigmas, band):
+    """One noise update of `EncoderPlausibility`: the EWMA ``var`` of the squared second
+    difference of the readings ``hist[h − 2..h]`` (step ``scale``), then the spike band
+    ``step · since + margin + sigmas √(var / 6)``; returns ``max(var)`` (NaN propagates)."""
+    h1 = (h + 2) % 3
+    h2 = (h + 1) % 3
+    for i in range(var.shape[0]):
+        x = hist[h, i] - hist[h1, i]
+        x -= hist[h1, i]
+        x += hist[h2, i]
+        x *= x
+        x -= var[i]
+        x *= scale
+        v = var[i] + x
+        var[i] = v
+        b = step[i] * since[i]
+        b += margin
+        b += sigmas * math.sqrt(v / 6.0)
+        band[i] = b
+    worst = var[0]
+    for i in range(1, var.shape[0]):
+        if worst != worst:
+            break
+        if var[i] > worst or var[i] != var[i]:
+            worst = var[i]
+    return worst
+
+
+@_njit
+def lowpass_toward(y, x, a):
+    """``y += a · (x − y)`` in place (a first-order low-pass step)."""
+    for i in range(y.shape[0]):
+        y[i] += a * (x[i] - y[i])
+
+
+@_njit
+def fall_geometry(R_imu, u0, u1, u2, com, R_l, p_l, R_r, p_r, corners, tol):
+    """The fall detector's geometry (`FallDetector.update`): ``g = R_imu up`` (up in the
+    reference sole frame), the CoM projected along it onto the sole plane, and which soles
+    are down (lowest corner along ``g`` within ``tol`` of the lowest of both). Returns
+    ``(g0, g1, g2, x, y, left_down, right_down)``; x, y and the feet only when g2 > 0.2."""
+    g0 = R_imu[0, 0] * u0 + R_imu[0, 1] * u1 + R_imu[0, 2] * u2
+    g1 = R_imu[1, 0] * u0 + R_imu[1, 1] * u1 + R_imu[1, 2] * u2
+    g2 = R_imu[2, 0] * u0 + R_imu[2, 1] * u1 + R_imu[2, 2] * u2
+    if not g2 > 0.2:
+        return g0, g1, g2, 0.0, 0.0, False, False
+    s = com[2] / g2
+    x = com[0] - s * g0
+    y = com[1] - s * g1
+    low_l = math.inf
+    low_r = math.inf
+    for k in range(corners.shape[0]):
+        cx, cy = corners[k, 0], corners[k, 1]
+        hl = ((cx * R_l[0, 0] + cy * R_l[0, 1] + p_l[0]) * g0
+              + (cx * R_l[1, 0] + cy * R_l[1, 1] + p_l[1]) * g1
+              + (cx * R_l[2, 0] + cy * R_l[2, 1] + p_l[2]) * g2)
+        hr = ((cx * R_r[0, 0] + cy * R_r[0, 1] + p_r[0]) * g0
+              + (cx * R_r[1, 0] + cy * R_r[1, 1] + p_r[1]) * g1
+              + (cx * R_r[2, 0] + cy * R_r[2, 1] + p_r[2]) * g2)
+        if hl < low_l:
+            low_l = hl
+        if hr < low_r:
+            low_r = hr
+    low = min(low_l, low_r)
+    return g0, g1, g2, x, y, low_l - low < tol, low_r - low < tol
+
+
+@_njit
+def polygon_outside(edges, x, y):
+    """How far (x, y) lies outside a convex polygon given by its edges ``(ax, ay, ex, ey,
+    |e|)`` (rows, counter-clockwise; zero-length edges skipped): the largest half-plane
+    distance, ≤ 0 inside, −inf without edges (`wbc.controller.safety`)."""
+    worst = -math.inf
+    for i in range(edges.shape[0]):
+        norm = edges[i, 4]
+        if norm == 0.0:
+            continue
+        d = ((x - edges[i, 0]) * edges[i, 3] - (y - edges[i, 1]) * edges[i, 2]) / norm
+        if d > worst:
+            worst = d
+    return worst

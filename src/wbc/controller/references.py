@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -59,8 +60,11 @@ class SquatReference:
         self._velocity = np.zeros(3)
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        w = 2.0 * np.pi * self.frequency
+        """(position, velocity) at ``t`` [s]: the same two arrays every call, overwritten."""
+        # plain floats and math: a NumPy call on a scalar costs a microsecond at 1 kHz
+        w = 2.0 * math.pi * self.frequency
         phase = w * max(t - self.t0, 0.0)
-        self._position[2] = self.start[2] - self.amplitude + self.amplitude * np.cos(phase)
-        self._velocity[2] = -self.amplitude * w * np.sin(phase) if t > self.t0 else 0.0
+        a = self.amplitude
+        self._position[2] = float(self.start[2]) - a + a * math.cos(phase)
+        self._velocity[2] = -a * w * math.sin(phase) if t > self.t0 else 0.0
         return self._position, self._velocity

@@ -10,7 +10,12 @@ a watchdog.
 2. **command latency** (when the robot reads back the reference its servos hold):
    `wbc.sensing.plausibility.LatencyMonitor`, ``control_delay``.
 3. **encoders**: `EncoderPlausibility` (non-finite readings, spikes beyond the joint speed
-   limits, noise → low-pass).
+   limits, noise). Under encoder noise a regulator that handles it itself (the default
+   damping regulator with its noise observer, `handles_encoder_noise`) stays on and gets the
+   readings unfiltered; any other regulator is faded out and the readings are low-passed
+   (measured: a low-pass in front of the noise observer makes a 23 mm ZMP limit cycle, and
+   fading the observer out costs 1.75 N of sustained push and 0.5–0.7 s of recovery;
+   docs/robustness.md).
 4. **force sensors**: `ForcePlausibility` (invalid, stuck, zero while loaded, dead foot, totals
    inconsistent with the robot's weight, swapped feet) → the implausible feet's ZMP term is
    dropped.
@@ -38,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from wbc import kernels
 from wbc.controller.controller import WholeBodyController
 from wbc.exceptions import SafetyConfigError, WbcError
 from wbc.model.robot import SIDES
@@ -49,7 +55,7 @@ from wbc.sensing.plausibility import (
 )
 from wbc.sim.interface import RobotState
 
-__all__ = ["FallDetector", "SafetySupervisor", "Watchdog", "support_polygon"]
+__all__ = ["FallDetector", "SafetySupervisor", "Watchdog", "handles_encoder_noise", "support_polygon"]
 
 GRAVITY = 9.81
 SAFE_STATE_ACTION = "controller stopped; q_ref held at the last command"
@@ -89,11 +95,21 @@ class RegulatorGate:
         return getattr(self.inner, name)
 
 
-#: faults during which the ZMP regulator is faded out: its CoM-velocity damping differentiates
-#: the encoders (noise goes straight into the command) and a command delay turns the damping
-#: into a limit cycle (simulation: ZMP error RMS 23 mm with a 3-tick delay, 8 mm without
+#: faults during which the ZMP regulator is faded out: a command delay turns the CoM-velocity
+#: damping into a limit cycle (simulation: ZMP error RMS 23 mm with a 3-tick delay, 8 mm without
 #: regulator, 1.6 mm normally)
-REGULATOR_OFF_FAULTS = ("encoder_noise", "control_delay")
+REGULATOR_OFF_FAULTS = ("control_delay",)
+#: the same for a regulator that does not handle encoder noise itself (no noise observer: the
+#: paper's PD, or the damping with ``observer_hz=None``): its damping would differentiate the
+#: noise, so under encoder noise it is faded out too (and the readings are low-passed)
+REGULATOR_OFF_FAULTS_NOISE_UNAWARE = ("encoder_noise", "control_delay")
+
+
+def handles_encoder_noise(regulator: Any) -> bool:
+    """Whether a ZMP regulator copes with encoder noise itself: it has a noise observer
+    (``VelocityDampingIntegral`` with ``observer_hz`` set, the default regulator)."""
+    inner = getattr(regulator, "inner", regulator)
+    return getattr(inner, "observer", None) is not None
 
 
 class Watchdog:
@@ -170,6 +186,19 @@ def _outside(hull: np.ndarray, x: float, y: float) -> float:
     return worst
 
 
+def _edges(hull: np.ndarray) -> np.ndarray:
+    """Rows ``(ax, ay, ex, ey, |e|)``: each edge of a polygon from its vertex ``a`` to the
+    next, as `_outside` walks them (for ``wbc.kernels.polygon_outside``)."""
+    m = len(hull)
+    out = np.zeros((m, 5))
+    for i in range(m):
+        ax, ay = hull[i]
+        bx, by = hull[(i + 1) % m]
+        ex, ey = bx - ax, by - ay
+        out[i] = (ax, ay, ex, ey, math.hypot(ex, ey))
+    return out
+
+
 class FallDetector:
     """Detects a fall from the IMU and the kinematics of the measured posture.
 
@@ -180,7 +209,9 @@ class FallDetector:
     ``com_margin`` [m] outside the support polygon of the soles on the floor, either for
     ``confirm`` [s]. Which soles are on the floor comes from the kinematics and the IMU alone
     (the soles whose lowest corner along gravity is within 2 cm of the lowest), never from the
-    force sensors, which may be the faulty part.
+    force sensors, which may be the faulty part. jit: the geometry in compiled calls
+    (``wbc.kernels.fall_geometry``, ``polygon_outside``; None: when numba is available), the
+    same to rounding.
     """
 
     def __init__(
@@ -192,6 +223,7 @@ class FallDetector:
         com_margin: float = 0.02,
         confirm: float = 0.02,
         tau: float = 1.0,
+        jit: bool | None = None,
     ):
         for name, v in (("max_tilt", max_tilt), ("com_margin", com_margin), ("confirm", confirm),
                         ("tau", tau), ("dt", dt)):
@@ -210,6 +242,7 @@ class FallDetector:
              [-0.5 * length, -0.5 * width], [-0.5 * length, 0.5 * width]]
         )
         self._imu = robot.imu_frame
+        self._jit = kernels.resolve(jit)
         self.reset()
 
     def reset(self, accel: np.ndarray | None = None) -> None:
@@ -225,6 +258,7 @@ class FallDetector:
         self._count = 0
         self._tick = 0
         self._hull: dict[tuple[bool, bool], np.ndarray] = {}
+        self._edges: dict[tuple[bool, bool], np.ndarray] = {}
         self._hull_age = 0
         self.reason: str | None = None
 
@@ -234,13 +268,13 @@ class FallDetector:
     def _update_up(self, gyro: np.ndarray | None, accel: np.ndarray | None) -> None:
         u0, u1, u2 = self.up
         if gyro is not None:
-            w0, w1, w2 = (float(v) for v in gyro)
+            w0, w1, w2 = gyro.tolist() if type(gyro) is np.ndarray else (float(v) for v in gyro)
             if math.isfinite(w0 + w1 + w2):
                 h = self.dt * self.EVERY  # d(up)/dt = -ω × up (a world vector in the IMU frame)
                 u0, u1, u2 = (u0 - h * (w1 * u2 - w2 * u1), u1 - h * (w2 * u0 - w0 * u2),
                               u2 - h * (w0 * u1 - w1 * u0))
         if accel is not None:
-            a0, a1, a2 = (float(v) for v in accel)
+            a0, a1, a2 = accel.tolist() if type(accel) is np.ndarray else (float(v) for v in accel)
             n = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
             if math.isfinite(n) and 0.7 * GRAVITY < n < 1.3 * GRAVITY:
                 kk = min(1.0, self.k * self.EVERY)
@@ -264,12 +298,14 @@ class FallDetector:
         return (lows[0] - low < self.contact_tol, lows[1] - low < self.contact_tol)
 
     def _support(self, kin, loaded: tuple[bool, bool]) -> np.ndarray:
+        """The support polygon of the ``loaded`` soles (cached, rebuilt every 100 ticks)."""
         if not any(loaded):
             loaded = (True, True)
         hull = self._hull.get(loaded)
         if hull is None or self._hull_age >= 100:
             if self._hull_age >= 100:
                 self._hull.clear()
+                self._edges.clear()
                 self._hull_age = 0
             pts = []
             for side, use in zip(SIDES, loaded, strict=True):
@@ -279,6 +315,16 @@ class FallDetector:
             hull = support_polygon(np.vstack(pts))
             self._hull[loaded] = hull
         return hull
+
+    def _support_edges(self, kin, loaded: tuple[bool, bool]) -> np.ndarray:
+        """The edges ``(ax, ay, ex, ey, |e|)`` of `_support`'s polygon (`polygon_outside`)."""
+        hull = self._support(kin, loaded)
+        key = loaded if any(loaded) else (True, True)
+        edges = self._edges.get(key)
+        if edges is None:
+            edges = _edges(hull)
+            self._edges[key] = edges
+        return edges
 
     def update(
         self,
@@ -302,6 +348,8 @@ class FallDetector:
         reason = None
         if self.tilt > self.max_tilt:
             reason = f"torso tilt {self.tilt:.2f} rad > {self.max_tilt:.2f} rad (IMU)"
+        elif self._imu is not None and self._jit:
+            reason = self._check_support(kin, loaded)
         elif self._imu is not None:
             R_imu = kin.frame_pose(self._imu)[0]
             g = R_imu @ np.array(up)  # up in the reference sole frame
@@ -323,6 +371,26 @@ class FallDetector:
         if self._count >= self.confirm_ticks:
             self.reason = reason
             return reason
+        return None
+
+    def _check_support(self, kin, loaded: Any) -> str | None:
+        """The support check of `update` with the compiled geometry."""
+        R_imu = kin.frame_pose(self._imu)[0]
+        R_l, p_l = kin.sole_pose("left")
+        R_r, p_r = kin.sole_pose("right")
+        u0, u1, u2 = self.up
+        _, _, g2, x, y, left, right = kernels.fall_geometry(
+            R_imu, u0, u1, u2, kin.com(), R_l, p_l, R_r, p_r, self._corners, self.contact_tol)
+        if not g2 > 0.2:
+            return "the sole plane is more than 78 deg from horizontal"
+        if loaded is None:
+            feet = (bool(left), bool(right))
+        else:
+            feet = tuple(loaded() if callable(loaded) else loaded)
+        self.com_outside = kernels.polygon_outside(self._support_edges(kin, feet), x, y)
+        if self.com_outside > self.com_margin:
+            return (f"CoM {100 * self.com_outside:.1f} cm outside the support polygon "
+                    "(projected along gravity)")
         return None
 
 
@@ -357,11 +425,6 @@ class SafetySupervisor:
         w = robot.total_mass * GRAVITY if weight is None else weight
         k = (len(robot.feet["left"].sensor_xy), len(robot.feet["right"].sensor_xy))
         self.forces = ForcePlausibility(w, *k, dt=self.dt, log=self.faults, **dict(force or {}))
-        self.encoders = EncoderPlausibility(robot.velocity_limit, self.dt, robot.joint_names,
-                                            log=self.faults, **dict(encoder or {}))
-        self.latency = LatencyMonitor(robot.n, log=self.faults, **dict(latency or {}))
-        self.fall = FallDetector(robot, self.dt, **dict(fall or {}))
-        self.watchdog = Watchdog(self.dt if budget is None else budget)
         self.gate: RegulatorGate | None = None
         for task in controller.tasks:
             regulator = getattr(task, "regulator", None)
@@ -372,6 +435,18 @@ class SafetySupervisor:
                 self.gate = RegulatorGate(regulator)
                 task.regulator = self.gate
                 break
+        #: the regulator handles encoder noise itself: under encoder noise it stays on and the
+        #: readings are passed unfiltered (a low-pass in front of its observer is a limit cycle)
+        self.noise_aware = self.gate is not None and handles_encoder_noise(self.gate)
+        self.off_faults = (REGULATOR_OFF_FAULTS if self.noise_aware
+                           else REGULATOR_OFF_FAULTS_NOISE_UNAWARE)
+        jit = {"jit": controller.jit}  # the checks take the controller's path by default
+        enc = jit | ({"filter_hz": None} if self.noise_aware else {}) | dict(encoder or {})
+        self.encoders = EncoderPlausibility(robot.velocity_limit, self.dt, robot.joint_names,
+                                            log=self.faults, **enc)
+        self.latency = LatencyMonitor(robot.n, log=self.faults, **dict(latency or {}))
+        self.fall = FallDetector(robot, self.dt, **(jit | dict(fall or {})))
+        self.watchdog = Watchdog(self.dt if budget is None else budget)
         self.q_ref = robot.posture()
         self.safe_state: dict[str, Any] | None = None
         self.t_prev: float | None = None
@@ -466,7 +541,8 @@ class SafetySupervisor:
             q = self.encoders.update(t, q)
             forces = self.forces.update(t, forces, self._alpha_kin(), upright=self.fall.tilt < 0.3)
         if self.gate is not None:
-            off = bool(log.active) and any(kind in REGULATOR_OFF_FAULTS for kind, _ in log.active)
+            off_faults = self.off_faults
+            off = bool(log.active) and any(kind in off_faults for kind, _ in log.active)
             self.gate.target = 0.0 if off else 1.0
         # 5. the controller
         c1 = time.perf_counter()

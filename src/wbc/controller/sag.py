@@ -28,6 +28,14 @@ with gravity along −z of the reference sole (the reference foot is flat on the
   (more load on the toes → more ankle torque → more load on the toes): in simulation it made
   things worse (docs/experiments.md).
 
+The model distribution also has a compiled path (``wbc.kernels.sag_model``, taken when the
+kinematics are compiled, ``kin.jit``): the same torques in one call, straight from the joint and
+CoM Jacobians of the kinematics' own update, with no Pinocchio call of its own, because the
+generalized gravity of a floating base is ``g(q) = −M J_comᵀ g`` and a sole's
+LOCAL_WORLD_ALIGNED Jacobian column is ``[v + ω × p; ω]`` of the joint's world column
+``[v; ω]``. It agrees with the NumPy path (``computeGeneralizedGravity`` and
+``getFrameJacobian``) to rounding.
+
 A joint held by its mechanical stop (HOAP-3's waist rests on its lower stop at 0 in the
 stance) gets a compensation that lifts it off the stop to the commanded angle: the joint is
 then servo-held again.
@@ -40,6 +48,7 @@ from collections.abc import Mapping
 import numpy as np
 import pinocchio as pin
 
+from wbc import kernels
 from wbc.exceptions import InvalidGain
 from wbc.model.kinematics import Kinematics
 from wbc.model.robot import SIDES, RobotModel
@@ -98,6 +107,38 @@ class SagCompensation:
         self.alpha = 0.5
         self.cop_shift = np.zeros(3)
         self._unit = np.zeros(6)
+        self._masks = np.stack([self._support(self._sole_ids[side]) for side in SIDES])
+        self._views_key: tuple[int, str] | None = None
+        self._views: tuple[np.ndarray, ...] = ()
+
+    def _support(self, fid: int) -> np.ndarray:
+        """(n,): 1 for the joints that move frame ``fid``, 0 for the others."""
+        model = self.model
+        mask = np.zeros(self.robot.n)
+        for jid in model.supports[model.frames[fid].parentJoint]:
+            joint = model.joints[jid]
+            for v in range(joint.idx_v, joint.idx_v + joint.nv):
+                if v >= 6:
+                    mask[v - 6] = 1.0
+        return mask
+
+    def _compiled_views(self, kin: Kinematics) -> tuple[np.ndarray, ...]:
+        """Views into the kinematics' Pinocchio data (stable: Data never reallocates): the joint
+        and CoM Jacobians, the CoM, the reference sole's rotation and both soles' origins."""
+        key = (id(kin.data), kin.reference_foot)
+        if key != self._views_key:
+            data = kin.data
+            oMf = data.oMf
+            self._views = (
+                data.J, data.Jcom, data.com[0], oMf[self._sole_ids[kin.reference_foot]].rotation,
+                oMf[self._sole_ids["left"]].translation, oMf[self._sole_ids["right"]].translation,
+            )
+            self._views_key = key
+        return self._views
+
+    def _compiled(self, kin: Kinematics) -> bool:
+        """True when ``update`` takes the compiled path (``kernels.sag_model``) for ``kin``."""
+        return kin.jit and self.forces == "model"
 
     def reset(self) -> None:
         """Forget the last offset (the compensation has no other state)."""
@@ -126,7 +167,16 @@ class SagCompensation:
         return pin.computeGeneralizedGravity(self.model, self.data, kin.q_full)[6:]
 
     def update(self, kin: Kinematics, forces: Mapping[str, np.ndarray] | None) -> np.ndarray:
-        """Offsets (n,) [rad] for the posture of ``kin`` (already updated) and the forces."""
+        """Offsets (n,) [rad] for the posture of ``kin`` (already updated) and the forces.
+
+        Returns an internal buffer, overwritten by the next update."""
+        if self._compiled(kin):  # the same arithmetic in one compiled call
+            J, Jcom, com, R_ref, p_l, p_r = self._compiled_views(kin)
+            self.alpha = kernels.sag_model(
+                J, Jcom, com, R_ref, p_l, p_r, self._masks, self.weight, self.inv_stiffness,
+                self.max_offset, self.torque, self.offset, self.cop_shift,
+            )
+            return self.offset
         tau = self.torque
         tau[:] = self.gravity_torque(kin)
         if self.forces == "model":

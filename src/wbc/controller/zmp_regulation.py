@@ -5,12 +5,14 @@ Three designs, chosen by name (``make_regulator``):
 - ``"off"``: no regulation (``None``).
 - ``"paper"``: the paper's PD, ``inj = Kp ε_ZMP + Kd dε_ZMP/dt``, the error low-passed and
   its derivative filtered (a 1 kHz force signal cannot be differentiated raw).
-- ``"damping"`` (default): CoM-velocity damping plus a clamped leaky ZMP integral,
-  ``inj = −Kv LP(ċ) + ℓ``, ``ℓ' = Ki ε_ZMP − ℓ/τ``, ``|ℓ| ≤ ℓ_max`` per axis, with ``ċ`` the
-  CoM velocity relative to the reference foot from the encoders (method page, last section).
-  The gain is the damping; the integral, which removed the slow creep from servo sag before
-  the sag was compensated, is off by default (Ki = 0). Under encoder noise the velocity comes
-  from a tracking observer instead (``VelocityDampingIntegral``).
+- ``"damping"`` (default): CoM-velocity damping plus a clamped leaky ZMP integral plus a
+  ZMP-rate term, ``inj = −Kv LP(ċ) + ℓ + Kd d/dt LP(ε_ZMP)``, ``ℓ' = Ki ε_ZMP − ℓ/τ``,
+  ``|ℓ| ≤ ℓ_max`` per axis, with ``ċ`` the CoM velocity relative to the reference foot from
+  the encoders (method page, last section; the ZMP-rate term is the paper PD's derivative).
+  By default only the damping is on (Ki = Kd = 0): the other two raise the largest sustained
+  push (7.2 → 8.3 N) but cost recovery and sideways pushes (docs/experiments.md).
+  Under encoder noise the velocity comes from a tracking observer instead and the gains blend
+  to their noisy values (``VelocityDampingIntegral``).
 
 ``ε_ZMP = desired − measured`` (the sole centre is desired). All injections are in metres, in
 the reference sole frame.
@@ -60,13 +62,46 @@ class ZmpRegulator(ABC):
         """The injection (2,) [m] for this tick; ``zmp=None`` or invalid: no ZMP feedback."""
 
 
+class _Gain:
+    """A gain stored in its regulator's parameter array (what the compiled update reads),
+    validated on every assignment."""
+
+    def __init__(self, index: int, what: str, minimum: float | None = None):
+        self.index, self.what, self.minimum = index, what, minimum
+
+    def __get__(self, obj, objtype=None):
+        return self if obj is None else float(obj._params[self.index])
+
+    def __set__(self, obj, value) -> None:
+        obj._params[self.index] = _finite(value, f"{obj._what} {self.what}", self.minimum)
+
+
+class _RateGain(_Gain):
+    """kd or kd_noisy of ``VelocityDampingIntegral``: also switches the ZMP-rate filters on
+    (``_params[20]``) when either is non-zero, so that they cost nothing otherwise."""
+
+    def __set__(self, obj, value) -> None:
+        super().__set__(obj, value)
+        on = bool(obj._params[7] or obj._params[19])
+        error = getattr(obj, "_error", None)
+        if on and not obj._params[20] and error is not None and not error.initialised:
+            obj._ticks = 0  # the NumPy path initialises the filters on their first sample
+        obj._params[20] = float(on)
+
+
 class PaperPD(ZmpRegulator):
     """The paper's PD on the weighted ZMP error (its eq. 13), with filtering.
 
     kp [1], kd [s]: any sign (the sign that pulls the ZMP back is a finding of the simulation,
     see the README); ``error_cutoff_hz`` low-passes ε_ZMP, ``derivative_cutoff_hz`` its
-    derivative.
+    derivative. The filters' state lives in one array so that, once they are initialised,
+    ``update`` is one compiled call (``kernels.paper_pd_update``); the NumPy path is the
+    reference.
     """
+
+    _what = "paper ZMP regulator"
+    kp = _Gain(0, "kp")
+    kd = _Gain(1, "kd")
 
     def __init__(
         self,
@@ -77,22 +112,33 @@ class PaperPD(ZmpRegulator):
         dt: float = 0.001,
     ):
         super().__init__(dt)
-        self.kp = _finite(kp, "paper ZMP regulator kp")
-        self.kd = _finite(kd, "paper ZMP regulator kd")
-        self._error = LowPass(error_cutoff_hz, self.dt, 2)
-        self._derivative = FilteredDerivative(derivative_cutoff_hz, self.dt, 2)
+        self._params = np.zeros(5)
+        self._state = np.zeros(14)  # output | error low-pass (2 × 2) | derivative (4 × 2)
+        self.output = self._state[0:2]
+        self.kp = kp
+        self.kd = kd
+        self._error = LowPass(error_cutoff_hz, self.dt, 2, buffer=self._state[2:6])
+        self._derivative = FilteredDerivative(derivative_cutoff_hz, self.dt, 2,
+                                              buffer=self._state[6:14])
+        self._params[2:] = self._error.alpha, self._derivative.alpha, 1.0 / self.dt
+        self._ready = False
 
     def reset(self) -> None:
         self._error.reset()
         self._derivative.reset()
         self.output[:] = 0.0
+        self._ready = False
 
     def update(self, zmp: ZmpMeasurement | None, com: np.ndarray, dt: float) -> np.ndarray:
-        error = zmp.error if zmp is not None and zmp.valid else np.zeros(2)
-        filtered = self._error.update(error)
+        valid = zmp is not None and zmp.valid
+        if self._ready and kernels.ENABLED:  # the same arithmetic in one compiled call
+            kernels.paper_pd_update(zmp.error if valid else _ZERO2, self._params, self._state)
+            return self.output
+        filtered = self._error.update(zmp.error if valid else _ZERO2)
         derivative = self._derivative.update(filtered)
         np.multiply(self.kp, filtered, out=self.output)
         self.output += self.kd * derivative
+        self._ready = True  # both filters are initialised after one sample
         return self.output
 
 
@@ -111,18 +157,21 @@ class ComVelocityObserver:
     no lag while the robot sways, but a push at the torso moves the ZMP by its moment, which the
     model reads as the CoM braking: the damping then works against the push (in simulation the
     largest sustained push fell from ≈ 6.6 N to ≈ 4.9 N, the level without regulator).
+    buffer: optional float64 array of 6 elements holding ``position, velocity, bias`` (for a
+    regulator that passes its state to a compiled kernel).
     """
 
-    def __init__(self, cutoff_hz: float = 2.0, dt: float = 0.001, zmp_model: bool = False):
+    def __init__(self, cutoff_hz: float = 2.0, dt: float = 0.001, zmp_model: bool = False,
+                 buffer: np.ndarray | None = None):
         self.zmp_model = bool(zmp_model)
         self.cutoff_hz = _finite(cutoff_hz, "observer cutoff [Hz]", 0.0, strict=True)
         self.dt = _finite(dt, "observer dt [s]", 0.0, strict=True)
         lam = 2.0 * np.pi * self.cutoff_hz
         self._l1, self._l2, self._l3 = 3.0 * lam, 3.0 * lam**2, lam**3
-        self.position = np.zeros(2)
-        self.velocity = np.zeros(2)
-        self.bias = np.zeros(2)
-        self._started = False
+        if buffer is None:
+            buffer = np.zeros(6)
+        self.position, self.velocity, self.bias = buffer[0:2], buffer[2:4], buffer[4:6]
+        self.reset()
 
     def reset(self) -> None:
         self.position[:] = 0.0
@@ -153,22 +202,49 @@ class ComVelocityObserver:
         return self.velocity
 
 
-class VelocityDampingIntegral(ZmpRegulator):
-    """CoM-velocity damping plus a clamped leaky integral of the ZMP error.
+#: layout of ``VelocityDampingIntegral._state`` (see ``kernels.damping_update``)
+_S_OUT, _S_INT, _S_VEL, _S_METER, _S_OBS, _S_BLEND, _S_W, _S_ERR, _S_DER, _S_SIZE = (
+    0, 2, 4, 12, 17, 23, 25, 26, 30, 38)
 
-    kv [s] ≥ 0: damping; ki [1/s] ≥ 0 and tau [s] > 0: leaky integral (off by default: with
-    the sag compensation and the CoM target on the support centre there is no creep left to
-    remove, and a lean that winds up during a short push makes the ZMP swing back past the
-    centre; docs/experiments.md); ell_max [m] ≥ 0: its clamp per axis; velocity_cutoff_hz:
-    low-pass of the encoder CoM velocity before differencing (20 Hz: at 5 Hz the phase lag
-    already costs a third of the benefit).
+
+class VelocityDampingIntegral(ZmpRegulator):
+    """CoM-velocity damping, a clamped leaky integral of the ZMP error and a ZMP-rate term.
+
+    ``inj = −kv v̂ + ℓ + kd d/dt LP(ε)``, ``ℓ' = ki ε − ℓ/τ`` clamped to ±ell_max per axis.
+    kv [s] ≥ 0: damping of the encoder CoM velocity ``v̂`` (low-passed at
+    velocity_cutoff_hz before differencing: at 5 Hz the phase lag already costs a third of the
+    benefit); ki [1/s] ≥ 0, tau [s] > 0, ell_max [m] ≥ 0: the leaky integral and its clamp;
+    kd [s]: the ZMP error's rate (ε low-passed at error_cutoff_hz, then differentiated through
+    a derivative_cutoff_hz low-pass, as in ``PaperPD``; its filters run only while kd or
+    kd_noisy is non-zero). Against a sustained push (docs/experiments.md) the CoM creeps
+    forward at the rate the damping allows (time constant ≈ kv: ``q_ref = q + Δq`` holds it
+    with the servo stiffness only), and ki and kd lean it back while the ZMP rises at the
+    onset: ``ki=5, kd=0.1, ell_max=0.015`` holds 8.3 N instead of 7.2 N, but the lean built
+    during a short push makes the ZMP swing back 30 mm and costs sideways pushes, hence the
+    defaults (damping only).
 
     Encoder noise: differentiating the encoder CoM at 20 Hz turns 0.5 mrad of encoder noise into
     ≈ 15 mm of injection noise. The regulator estimates that noise online (``_NoiseMeter``)
     and, as it rises through ``noise_band`` [m] (std of the encoder CoM), blends the velocity
-    over to ``ComVelocityObserver(observer_hz)`` and the gain down to ``kv_noisy``; without
-    noise it is exactly the filtered-derivative damping. ``observer_hz=None`` disables that.
+    over to ``ComVelocityObserver(observer_hz)`` and the gains kv, ki, kd to ``kv_noisy``,
+    ``ki_noisy``, ``kd_noisy`` (the integral and the ZMP-rate term destabilise the loop with the
+    observer's lag); without noise it is exactly the filtered-derivative regulator.
+    ``observer_hz=None`` disables that.
+
+    The whole state lives in one array (``_state``; ``output``, ``integral`` and the filters'
+    and observer's arrays are views of it), so that once the filters are initialised (two
+    ticks after a reset) ``update`` is one compiled call (``kernels.damping_update``); the
+    NumPy path is the reference and the fallback.
     """
+
+    _what = "damping ZMP regulator"
+    kv = _Gain(0, "kv [s]", 0.0)
+    ki = _Gain(1, "ki [1/s]", 0.0)
+    ell_max = _Gain(3, "ell_max [m]", 0.0)
+    kv_noisy = _Gain(4, "kv_noisy [s]", 0.0)
+    kd = _RateGain(7, "kd [s]")
+    ki_noisy = _Gain(18, "ki_noisy [1/s]", 0.0)
+    kd_noisy = _RateGain(19, "kd_noisy [s]")
 
     def __init__(
         self,
@@ -176,72 +252,122 @@ class VelocityDampingIntegral(ZmpRegulator):
         ki: float = 0.0,
         tau: float = 5.0,
         ell_max: float = 0.01,
+        kd: float = 0.0,
+        error_cutoff_hz: float = 1.0,
+        derivative_cutoff_hz: float = 5.0,
         velocity_cutoff_hz: float = 20.0,
         observer_hz: float | None = 2.0,
         kv_noisy: float = 0.4,
+        ki_noisy: float = 0.0,
+        kd_noisy: float = 0.0,
         noise_band: tuple[float, float] = (2e-5, 6e-5),
         dt: float = 0.001,
     ):
         super().__init__(dt)
-        self.observer = None if observer_hz is None else ComVelocityObserver(observer_hz, self.dt)
-        self.kv_noisy = _finite(kv_noisy, "damping ZMP regulator kv_noisy [s]", 0.0)
-        lo, hi = (_finite(v, "damping ZMP regulator noise_band [m]", 0.0) for v in noise_band)
+        self._params = np.zeros(21)
+        self._state = np.zeros(_S_SIZE)
+        self._ticks = 0
+        s = self._state
+        self.output = s[_S_OUT:_S_OUT + 2]
+        self.integral = s[_S_INT:_S_INT + 2]
+        self._blend = s[_S_BLEND:_S_BLEND + 2]
+        self.kv, self.ki, self.tau, self.ell_max, self.kd = kv, ki, tau, ell_max, kd
+        self.kv_noisy, self.ki_noisy, self.kd_noisy = kv_noisy, ki_noisy, kd_noisy
+        self.noise_band = noise_band
+        self._velocity = FilteredDerivative(velocity_cutoff_hz, self.dt, 2,
+                                            buffer=s[_S_VEL:_S_METER])
+        self._error = LowPass(error_cutoff_hz, self.dt, 2, buffer=s[_S_ERR:_S_DER])
+        self._derivative = FilteredDerivative(derivative_cutoff_hz, self.dt, 2,
+                                              buffer=s[_S_DER:_S_SIZE])
+        self.observer = None if observer_hz is None else ComVelocityObserver(
+            observer_hz, self.dt, buffer=s[_S_OBS:_S_BLEND])
+        self._noise = _NoiseMeter(self.dt, buffer=s[_S_METER:_S_OBS])
+        obs = self.observer
+        self._params[8:18] = (
+            self._velocity.alpha, 1.0 / self.dt, self._noise._b, self._noise._clip2,
+            *((obs._l1, obs._l2, obs._l3) if obs is not None else (0.0, 0.0, 0.0)),
+            self._error.alpha, self._derivative.alpha, 1.0 / self.dt)
+        self._ticks = 0
+
+    @property
+    def tau(self) -> float:
+        """Time constant of the integral's leak [s] (> 0)."""
+        return float(self._params[2])
+
+    @tau.setter
+    def tau(self, value: float) -> None:
+        self._params[2] = _finite(value, "damping ZMP regulator tau [s]", 0.0, strict=True)
+
+    @property
+    def noise_band(self) -> tuple[float, float]:
+        """Encoder-CoM noise std [m] over which the blend to the observer happens."""
+        return float(self._params[5]), float(self._params[6])
+
+    @noise_band.setter
+    def noise_band(self, band: tuple[float, float]) -> None:
+        lo, hi = (_finite(v, "damping ZMP regulator noise_band [m]", 0.0) for v in band)
         if not hi > lo:
-            raise InvalidGain(f"noise_band must be (low, high) with high > low [m], got {noise_band}")
-        self.noise_band = (lo, hi)
-        self._noise = _NoiseMeter(self.dt)
-        #: encoder-noise weight of the last tick ∈ [0, 1] (0: derivative, 1: observer)
-        self.noise_weight = 0.0
-        self._blend = np.zeros(2)
-        self.kv = _finite(kv, "damping ZMP regulator kv [s]", 0.0)
-        self.ki = _finite(ki, "damping ZMP regulator ki [1/s]", 0.0)
-        self.tau = _finite(tau, "damping ZMP regulator tau [s]", 0.0, strict=True)
-        self.ell_max = _finite(ell_max, "damping ZMP regulator ell_max [m]", 0.0)
-        self._velocity = FilteredDerivative(velocity_cutoff_hz, self.dt, 2)
-        self.integral = np.zeros(2)
+            raise InvalidGain(f"noise_band must be (low, high) with high > low [m], got {band}")
+        self._params[5:7] = lo, hi
+
+    @property
+    def noise_weight(self) -> float:
+        """Encoder-noise weight of the last tick ∈ [0, 1] (0: derivative, 1: observer)."""
+        return float(self._state[_S_W])
 
     def reset(self) -> None:
         self._velocity.reset()
         self._noise.reset()
-        self.noise_weight = 0.0
+        self._error.reset()
+        self._derivative.reset()
+        self._state[_S_W] = 0.0
         if self.observer is not None:
             self.observer.reset()
         self.integral[:] = 0.0
         self.output[:] = 0.0
+        self._ticks = 0
 
     def update(self, zmp: ZmpMeasurement | None, com: np.ndarray, dt: float) -> np.ndarray:
+        valid = zmp is not None and zmp.valid
+        if self._ticks >= 2 and kernels.ENABLED and type(com) is np.ndarray:
+            # the same arithmetic in one compiled call (performance only)
+            obs = self.observer
+            kernels.damping_update(com, zmp.error if valid else _ZERO2,
+                                   valid, dt, obs is not None, obs is not None and obs.zmp_model,
+                                   self._params, self._state)
+            return self.output
+        self._ticks += 1  # every filter is initialised after two samples
+        error = zmp.error if valid else _ZERO2
         velocity = self._velocity.update(com[:2])
-        kv = self.kv
+        kv, ki, kd = self.kv, self.ki, self.kd
         if self.observer is not None:
             w = self._noise_weight(com)
-            observed = self.observer.update(
-                com, zmp.error if zmp is not None and zmp.valid else None, dt)
+            observed = self.observer.update(com, error if valid else None, dt)
             if w > 0.0:
                 np.multiply(1.0 - w, velocity, out=self._blend)
                 self._blend += w * observed
                 velocity = self._blend
-                kv = (1.0 - w) * self.kv + w * self.kv_noisy
-        if kernels.ENABLED:  # the same arithmetic in one compiled call (performance only)
-            valid = zmp is not None and zmp.valid
-            kernels.damping_integral(velocity, self.integral, zmp.error if valid else _ZERO2,
-                                     valid, dt, self.tau, self.ki, kv, self.ell_max,
-                                     self.output)
-            return self.output
+                kv = (1.0 - w) * kv + w * self.kv_noisy
+                ki = (1.0 - w) * ki + w * self.ki_noisy
+                kd = (1.0 - w) * kd + w * self.kd_noisy
         decay = self.integral * (dt / self.tau)
         self.integral -= decay
-        if zmp is not None and zmp.valid:
-            self.integral += (self.ki * dt) * zmp.error
+        if valid:
+            self.integral += (ki * dt) * error
         np.clip(self.integral, -self.ell_max, self.ell_max, out=self.integral)
         np.multiply(-kv, velocity, out=self.output)
         self.output += self.integral
+        if self._params[20]:  # the ZMP-rate filters run only while kd or kd_noisy is set
+            rate = self._derivative.update(self._error.update(error))
+            self.output += kd * rate
         return self.output
-
 
     def _noise_weight(self, com: np.ndarray) -> float:
         lo, hi = self.noise_band
         sigma = self._noise.update(com[:2])
-        self.noise_weight = min(max((sigma - lo) / (hi - lo), 0.0), 1.0)
-        return self.noise_weight
+        w = min(max((sigma - lo) / (hi - lo), 0.0), 1.0)
+        self._state[_S_W] = w
+        return w
 
 
 class _NoiseMeter:
@@ -251,30 +377,34 @@ class _NoiseMeter:
     ``6σ²``; a real CoM motion adds ``ẍ dt²`` (≈ 1e-6 m for 1 m/s² at 1 kHz), far below the
     encoder noise this is meant to detect. Averaged over ``tau`` [s], both axes pooled; each
     squared sample is clipped at ``clip²`` so that a single jump (a step of the target on a
-    kinematic loop, an impact) does not read as noise.
+    kinematic loop, an impact) does not read as noise. buffer: optional float64 array of 5
+    elements for the state (the last two samples, the variance).
     """
 
-    def __init__(self, dt: float, tau: float = 0.2, clip: float = 3e-4):
+    def __init__(self, dt: float, tau: float = 0.2, clip: float = 3e-4,
+                 buffer: np.ndarray | None = None):
         self._b = -np.expm1(-dt / tau)
         self._clip2 = clip * clip
-        self._prev = np.zeros((2, 2))
+        if buffer is None:
+            buffer = np.zeros(5)
+        self._prev = buffer[0:4].reshape(2, 2)
+        self._var = buffer[4:5]
         self._count = 0
-        self._var = 0.0
 
     def reset(self) -> None:
         self._count = 0
-        self._var = 0.0
+        self._var[0] = 0.0
 
     def update(self, x: np.ndarray) -> float:
         if self._count >= 2:
             d2 = x - 2.0 * self._prev[0] + self._prev[1]
-            sq = min(0.5 * float(d2 @ d2), self._clip2)  # one jump is not noise
-            self._var += self._b * (sq / 6.0 - self._var)
+            sq = min(0.5 * float(d2[0] * d2[0] + d2[1] * d2[1]), self._clip2)  # a jump: not noise
+            self._var[0] += self._b * (sq / 6.0 - self._var[0])
         else:
             self._count += 1
         self._prev[1] = self._prev[0]
         self._prev[0] = x
-        return float(np.sqrt(self._var))
+        return float(np.sqrt(self._var[0]))
 
 
 def make_regulator(mode: str, dt: float = 0.001, **gains: float) -> ZmpRegulator | None:

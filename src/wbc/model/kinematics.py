@@ -59,6 +59,8 @@ class Kinematics:
         self._Jcom_world = data.Jcom
         self._com_world = data.com[0]
         self._frame_views: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        # compiled path: per queried frame, (R, p) and J buffers rewritten by each query
+        self._frame_out: dict[int, tuple[tuple[np.ndarray, np.ndarray], np.ndarray]] = {}
         if self.jit:
             self._init_jit_buffers()
         self._updated = False
@@ -141,19 +143,30 @@ class Kinematics:
 
     def _update(self, q: np.ndarray) -> None:
         """``update`` for a ``q`` already checked: float array (n,), finite."""
+        model, data = self.model, self.data
         if self.jit:
             kernels.copy_q(q, self.q, self._q_full)
-        else:
-            self.q[:] = q
-            self._q_full[7:] = q
-        model, data = self.model, self.data
-        if self.jit:  # the same: jacobianCenterOfMass(q) also computes the joint Jacobians
+            # the same: jacobianCenterOfMass(q) also runs the kinematics and the joint Jacobians
             pin.jacobianCenterOfMass(model, data, self._q_full, False)
             pin.updateFramePlacements(model, data)
-        else:
-            pin.computeJointJacobians(model, data, self._q_full)
-            pin.updateFramePlacements(model, data)
-            pin.jacobianCenterOfMass(model, data, False)
+            self._updated = True
+            R_l, p_l, R_r, p_r = self._sole_views
+            kernels.reference_update(
+                self._J_world, self._Jcom_world, self._com_world, R_l, p_l, R_r, p_r,
+                self._masks, self._ref_index, self._buf,
+            )
+            # the caches hold the soles' buffers (rewritten in place) and any other frame
+            # queried since the last update, which is stale now
+            if len(self._poses) != 2 or len(self._jacobians) != 2:
+                self._jacobians.clear()
+                self._poses.clear()
+                self._cache_soles()
+            return
+        self.q[:] = q
+        self._q_full[7:] = q
+        pin.computeJointJacobians(model, data, self._q_full)
+        pin.updateFramePlacements(model, data)
+        pin.jacobianCenterOfMass(model, data, False)
         self._jacobians.clear()
         self._poses.clear()
         self._updated = True
@@ -166,12 +179,7 @@ class Kinematics:
                 self._J_world, self._Jcom_world, self._com_world, R_l, p_l, R_r, p_r,
                 self._masks, self._ref_index, self._buf,
             )
-            self._com = self._buf_com
-            self._Jcom = self._buf_Jcom
-            poses, jacobians = self._poses, self._jacobians
-            for fid, pose, J in self._sole_out:
-                poses[fid] = pose
-                jacobians[fid] = J
+            self._cache_soles()
             return
         oMref = self.data.oMf[self._ref_id]
         self._R_ref = oMref.rotation.copy()
@@ -185,18 +193,65 @@ class Kinematics:
         Jc = self.data.Jcom[:, 6:]
         self._Jcom = self._Rt_ref @ (Jc - self._Jv_ref + skew(com - self._p_ref) @ self._Jw_ref)
 
+    def _cache_soles(self) -> None:
+        """Compiled path: the CoM and the soles' entries of the caches, views of ``_buf``."""
+        self._com = self._buf_com
+        self._Jcom = self._buf_Jcom
+        poses, jacobians = self._poses, self._jacobians
+        for fid, pose, J in self._sole_out:
+            poses[fid] = pose
+            jacobians[fid] = J
+
     def _check_updated(self) -> None:
         if not self._updated:
             raise WbcError("Kinematics.update(q) must be called before querying kinematics")
 
-    def _frame_jit(self, fid: int) -> None:
-        """Pose and Jacobian of a frame, both at once (compiled path), into the caches."""
+    def _frame_jit(self, fid: int) -> tuple[tuple[np.ndarray, np.ndarray], np.ndarray]:
+        """Pose and Jacobian of a frame, both at once (compiled path), into the caches.
+
+        Each frame has its own buffers, allocated at its first query and rewritten in place
+        by the first query after each update (no allocation per tick)."""
+        out = self._frame_out.get(fid)
+        if out is None:
+            out = ((np.empty((3, 3)), np.empty(3)), np.empty((6, self.robot.n)))
+            self._frame_out[fid] = out
+        (R, p), J = out
         R_f, p_f, mask_f = self._views(fid)
         R_ref, p_ref, mask_ref = self._ref_views
-        R, p, J = np.empty((3, 3)), np.empty(3), np.empty((6, self.robot.n))
         kernels.reference_frame(self._J_world, mask_f, mask_ref, R_f, p_f, R_ref, p_ref, R, p, J)
-        self._poses[fid] = (R, p)
+        self._poses[fid] = out[0]
         self._jacobians[fid] = J
+        return out
+
+    def _frame_kernel_args(self, name: str) -> tuple[np.ndarray, ...]:
+        """Compiled path: the arguments of ``kernels.reference_frame`` for a named frame
+        (``Jall, mask_f, mask_ref, R_f, p_f, R_ref, p_ref``, then its output buffers ``R, p,
+        J``), the buffers entered in the caches of this update: the caller runs the kernel
+        before anything queries the frame (``WholeBodyController._default_tick``)."""
+        fid = self._fid(name)
+        out = self._frame_out.get(fid)
+        if out is None:
+            out = self._frame_jit(fid)
+        self._poses[fid] = out[0]
+        self._jacobians[fid] = out[1]
+        R_f, p_f, mask_f = self._views(fid)
+        R_ref, p_ref, mask_ref = self._ref_views
+        (R, p), J = out
+        return self._J_world, mask_f, mask_ref, R_f, p_f, R_ref, p_ref, R, p, J
+
+    def frame(self, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``frame_pose`` and ``frame_jacobian`` of a named frame in one query: ``(R, p, J)``
+        (one compiled call for both on the compiled path, as a frame task needs them)."""
+        self._check_updated()
+        fid = self._fid(name)
+        J = self._jacobians.get(fid)
+        pose = self._poses.get(fid)
+        if J is None or pose is None:
+            if self.jit:
+                pose, J = self._frame_jit(fid)
+            else:
+                pose, J = self.frame_pose(name), self.frame_jacobian(name)
+        return pose[0], pose[1], J
 
     def frame_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """Pose of a named frame in the reference sole frame: ``(R (3, 3), p (3,) [m])``."""
@@ -205,8 +260,7 @@ class Kinematics:
         pose = self._poses.get(fid)
         if pose is None:
             if self.jit:
-                self._frame_jit(fid)
-                return self._poses[fid]
+                return self._frame_jit(fid)[0]
             oMf = self.data.oMf[fid]
             pose = (self._Rt_ref @ oMf.rotation, self._Rt_ref @ (oMf.translation - self._p_ref))
             self._poses[fid] = pose
@@ -222,8 +276,7 @@ class Kinematics:
         J = self._jacobians.get(fid)
         if J is None:
             if self.jit:
-                self._frame_jit(fid)
-                return self._jacobians[fid]
+                return self._frame_jit(fid)[1]
             Jw = pin.getFrameJacobian(self.model, self.data, fid, _LWA)
             p = self.data.oMf[fid].translation
             J = np.empty((6, self.robot.n))

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from wbc import kernels
 from wbc.controller import SquatReference, paper_stack
 from wbc.controller.safety import SafetySupervisor
 from wbc.model import load_robot
@@ -20,6 +21,7 @@ from wbc.scenarios.scenario import Scenario
 
 #: the weighted ZMP error must stay below this after a push for the robot to have "recovered"
 ZMP_RECOVERY_BAND = 0.01
+_PROGRESS_EVERY = 50  # ticks between progress-line updates
 
 
 def _columns(joints: tuple[str, ...]) -> list[str]:
@@ -113,78 +115,98 @@ def run_scenario(
     forces_check = supervisor.forces
     fall = supervisor.fall
     gate = supervisor.gate
+    compiled = kernels.ENABLED
+    check_tol = 1e-12
+    # the log's column indices, looked up once
+    c_q, c_qref = 1, 1 + n
+    c_com, c_com_ref, c_com_err = ix["com_x"], ix["com_ref_x"], ix["com_err"]
+    c_inj, c_feet_pos, c_feet_ori = ix["inj_x"], ix["feet_pos_err"], ix["feet_ori_err"]
+    c_zl, c_zr, c_wl, c_wr = ix["zmp_left_x"], ix["zmp_right_x"], ix["w_left"], ix["w_right"]
+    c_alpha, c_zerr, c_zvalid = ix["alpha"], ix["zmp_err_x"], ix["zmp_valid"]
+    c_push, c_height, c_tilt = ix["push_x"], ix["torso_height"], ix["torso_tilt"]
+    c_tick, c_sat, c_dt = ix["tick_us"], ix["saturated"], ix["tick_dt_ms"]
+    c_wl_raw, c_wr_raw = ix["w_left_raw"], ix["w_right_raw"]
+    c_l_drop, c_r_drop, c_gate = ix["left_dropped"], ix["right_dropped"], ix["zmp_gate"]
+    c_faults, c_imu, c_outside = ix["faults_active"], ix["imu_tilt"], ix["com_outside"]
+    c_safe, c_overrun = ix["safe_state"], ix["overrun"]
+    perf_ns = time.perf_counter_ns
+    hypot, sqrt = math.hypot, math.sqrt
     wall0 = time.perf_counter()
     k = 0
     done = 0
+    t = 0.0
     while k < ticks:
         t = sim.time - t_start
         if t > scenario.duration - 0.5 * dt:
             break
         state = bot.read()
-        c0 = time.perf_counter_ns()
+        c0 = perf_ns()
         q_ref = supervisor.step(state, t, sim.q_ref if checks else None)
-        tick_us[k] = (time.perf_counter_ns() - c0) * 1e-3
+        tick_us[k] = (perf_ns() - c0) * 1e-3
         ctrl_us[k] = supervisor.last_controller_s * 1e6
         times[k] = t
-        if not np.all(np.isfinite(q_ref)):
+        if compiled:  # the same checks, and q_prev[:] = q_ref, in one compiled call
+            finite, bad = kernels.command_check(q_ref, q_prev, lower, upper, max_step, check_tol)
+        else:
+            finite = bool(np.all(np.isfinite(q_ref)))
+            bad = bool(np.any(q_ref < lower - check_tol) or np.any(q_ref > upper + check_tol)
+                       or np.any(np.abs(q_ref - q_prev) > max_step + check_tol))
+            q_prev[:] = q_ref
+        if not finite:
             nan_commands += 1
-        if np.any(q_ref < lower - 1e-12) or np.any(q_ref > upper + 1e-12) or np.any(
-            np.abs(q_ref - q_prev) > max_step + 1e-12
-        ):
+        if bad:
             limit_violations += 1
-        q_prev[:] = q_ref
         bot.command(q_ref)
         bot.step()
         if recorder is not None:
             recorder.capture()
-        zmp = ctrl.info.zmp
-        zmp_err[k] = math.hypot(*zmp.error) if zmp is not None and zmp.valid else np.nan
-        com_err[k] = float(np.linalg.norm(com_task.error))
-        feet_pos[k] = float(np.linalg.norm(feet_task.error[:3]))
-        feet_ori[k] = float(np.linalg.norm(feet_task.error[3:]))
+        info = ctrl.info
+        zmp = info.zmp
+        zmp_err[k] = hypot(*zmp.error) if zmp is not None and zmp.valid else np.nan
+        e = com_task.error
+        com_err[k] = sqrt(e.dot(e))  # what np.linalg.norm computes, bit for bit
+        e = feet_task.error
+        feet_pos[k] = sqrt(e[:3].dot(e[:3]))
+        feet_ori[k] = sqrt(e[3:].dot(e[3:]))
         if k % log_every == 0:
             row = log.row()
             row[0] = t
-            row[1 : 1 + n] = state.q
-            row[1 + n : 1 + 2 * n] = q_ref
-            com = ctrl.kin.com()
-            row[ix["com_x"] : ix["com_x"] + 3] = com
-            row[ix["com_ref_x"] : ix["com_ref_x"] + 3] = com_task.desired
-            row[ix["com_err"]] = com_err[k]
-            row[ix["inj_x"] : ix["inj_x"] + 2] = com_task.injection[:2]
-            row[ix["feet_pos_err"]] = feet_pos[k]
-            row[ix["feet_ori_err"]] = feet_ori[k]
+            row[c_q : c_q + n] = state.q
+            row[c_qref : c_qref + n] = q_ref
+            row[c_com : c_com + 3] = ctrl.kin.com()
+            row[c_com_ref : c_com_ref + 3] = com_task.desired
+            row[c_com_err] = com_err[k]
+            row[c_inj : c_inj + 2] = com_task.injection[:2]
+            row[c_feet_pos] = feet_pos[k]
+            row[c_feet_ori] = feet_ori[k]
             if zmp is not None:
-                row[ix["zmp_left_x"] : ix["zmp_left_x"] + 2] = (
-                    zmp.zmp_left if zmp.left_valid else np.nan
-                )
-                row[ix["zmp_right_x"] : ix["zmp_right_x"] + 2] = (
-                    zmp.zmp_right if zmp.right_valid else np.nan
-                )
-                row[ix["w_left"]] = zmp.w_left
-                row[ix["w_right"]] = zmp.w_right
-                row[ix["alpha"]] = zmp.alpha
-                row[ix["zmp_err_x"] : ix["zmp_err_x"] + 2] = zmp.error
-                row[ix["zmp_valid"]] = float(zmp.valid)
-            row[ix["push_x"] : ix["push_x"] + 2] = sim.pushing()[:2]
-            row[ix["torso_height"]] = sim.torso_height()
-            row[ix["torso_tilt"]] = sim.torso_tilt()
-            row[ix["tick_us"]] = tick_us[k]
-            row[ix["saturated"]] = ctrl.info.saturated
-            row[ix["tick_dt_ms"]] = 1000.0 * supervisor.elapsed
-            row[ix["w_left_raw"]] = _load(state.forces.get("left"))
-            row[ix["w_right_raw"]] = _load(state.forces.get("right"))
-            row[ix["left_dropped"]] = float(forces_check.dropped["left"])
-            row[ix["right_dropped"]] = float(forces_check.dropped["right"])
-            row[ix["zmp_gate"]] = gate.scale if gate is not None else np.nan
-            row[ix["faults_active"]] = len(supervisor.faults.active)
-            row[ix["imu_tilt"]] = fall.tilt
-            row[ix["com_outside"]] = fall.com_outside
-            row[ix["safe_state"]] = float(supervisor.in_safe_state)
-            row[ix["overrun"]] = float(supervisor.last_tick_s > supervisor.watchdog.budget)
+                row[c_zl : c_zl + 2] = zmp.zmp_left if zmp.left_valid else np.nan
+                row[c_zr : c_zr + 2] = zmp.zmp_right if zmp.right_valid else np.nan
+                row[c_wl] = zmp.w_left
+                row[c_wr] = zmp.w_right
+                row[c_alpha] = zmp.alpha
+                row[c_zerr : c_zerr + 2] = zmp.error
+                row[c_zvalid] = float(zmp.valid)
+            row[c_push : c_push + 2] = sim.pushing()[:2]
+            row[c_height] = sim.torso_height()
+            row[c_tilt] = sim.torso_tilt()
+            row[c_tick] = tick_us[k]
+            row[c_sat] = info.saturated
+            row[c_dt] = 1000.0 * supervisor.elapsed
+            row[c_wl_raw] = _load(state.forces.get("left"))
+            row[c_wr_raw] = _load(state.forces.get("right"))
+            row[c_l_drop] = float(forces_check.dropped["left"])
+            row[c_r_drop] = float(forces_check.dropped["right"])
+            row[c_gate] = gate.scale if gate is not None else np.nan
+            row[c_faults] = len(supervisor.faults.active)
+            row[c_imu] = fall.tilt
+            row[c_outside] = fall.com_outside
+            row[c_safe] = float(supervisor.in_safe_state)
+            row[c_overrun] = float(supervisor.last_tick_s > supervisor.watchdog.budget)
         k += 1
         done = k
-        bar.update(min(round((t + dt) / dt), ticks))
+        if k % _PROGRESS_EVERY == 0:
+            bar.update(min(round((t + dt) / dt), ticks))
         if sim.fell():
             fall_time = t
             break
@@ -193,6 +215,8 @@ def run_scenario(
             safe_until = t + SAFE_STATE_WATCH if safe_until is None else safe_until
             if t >= safe_until:
                 break
+    if done:
+        bar.update(min(round((t + dt) / dt), ticks))
     bar.close()
     wall = time.perf_counter() - wall0
     if recorder is not None:

@@ -37,6 +37,21 @@ def _shape(shape: int | tuple[int, ...]) -> tuple[int, ...]:
     return tuple(int(d) for d in dims)
 
 
+def _views(buffer: np.ndarray | None, shape: tuple[int, ...], count: int) -> list[np.ndarray]:
+    """``count`` zeroed arrays of ``shape``: new ones, or consecutive views into ``buffer``."""
+    n = math.prod(shape)
+    if buffer is None:
+        return [np.zeros(shape) for _ in range(count)]
+    if (not isinstance(buffer, np.ndarray) or buffer.dtype != np.float64 or buffer.ndim != 1
+            or buffer.size < count * n or not buffer.flags.c_contiguous):
+        raise SensorError(f"filter buffer must be a contiguous float64 1-D array of at least "
+                          f"{count * n} elements")
+    views = [buffer[i * n:(i + 1) * n].reshape(shape) for i in range(count)]
+    for v in views:
+        v.fill(0.0)
+    return views
+
+
 def lowpass_alpha(cutoff_hz: float, dt: float) -> float:
     """Smoothing factor α = 1 − exp(−2π f_c dt) of the exact first-order discretisation.
 
@@ -54,17 +69,19 @@ class LowPass:
     (``()`` for a scalar). The first `update` after construction or `reset()` sets the state to
     its input (no start transient). `update` returns the internal buffer, updated in place:
     copy it to keep a value. Inputs must be finite (a NaN would stay in the state).
+    buffer: optional float64 1-D array of ``2·size`` elements that holds the state (output,
+    scratch) instead of private arrays, for callers that pass it to a compiled kernel.
     """
 
     __slots__ = ("_alpha", "_initialised", "_shape", "_tmp", "_y", "cutoff_hz", "dt")
 
-    def __init__(self, cutoff_hz: float, dt: float, shape: int | tuple[int, ...] = ()) -> None:
+    def __init__(self, cutoff_hz: float, dt: float, shape: int | tuple[int, ...] = (),
+                 buffer: np.ndarray | None = None) -> None:
         self._alpha = lowpass_alpha(cutoff_hz, dt)
         self.cutoff_hz = float(cutoff_hz)
         self.dt = float(dt)
         self._shape = _shape(shape)
-        self._y = np.zeros(self._shape)
-        self._tmp = np.zeros(self._shape)
+        self._y, self._tmp = _views(buffer, self._shape, 2)
         self._initialised = False
 
     @property
@@ -124,15 +141,18 @@ class FilteredDerivative:
     sample only initialises the low-pass, and the second output is ``α Δx / dt`` rather than the
     raw ``Δx / dt``, so one noisy sample after a reset cannot produce a large derivative spike.
     The first `update` after a reset returns zeros. `update` returns the internal buffer.
+    buffer: optional float64 1-D array of ``4·size`` elements for the state (low-pass output
+    and scratch, previous low-passed sample, derivative), as for `LowPass`.
     """
 
     __slots__ = ("_d", "_inv_dt", "_lp", "_prev")
 
-    def __init__(self, cutoff_hz: float, dt: float, shape: int | tuple[int, ...] = ()) -> None:
-        self._lp = LowPass(cutoff_hz, dt, shape)
+    def __init__(self, cutoff_hz: float, dt: float, shape: int | tuple[int, ...] = (),
+                 buffer: np.ndarray | None = None) -> None:
+        n = math.prod(_shape(shape))
+        self._lp = LowPass(cutoff_hz, dt, shape, None if buffer is None else buffer[:2 * n])
         self._inv_dt = 1.0 / self._lp.dt
-        self._prev = np.zeros(self._lp.shape)
-        self._d = np.zeros(self._lp.shape)
+        self._prev, self._d = _views(None if buffer is None else buffer[2 * n:], self._lp.shape, 2)
 
     @property
     def alpha(self) -> float:

@@ -42,8 +42,10 @@ Encoders (`EncoderPlausibility`):
   after ``jump / (speed_factor · v_max)`` seconds.
 - **noise**: the noise std of each joint is estimated from the second difference of its readings
   (``var(Δ²q) = 6σ²`` for white noise; real motion contributes ``q̈ dt²``, ~1e-7 rad). Above
-  ``noise_threshold`` the readings fed to the controller are low-passed at ``filter_hz`` (and the
-  supervisor fades the ZMP regulator out: see `wbc.controller.safety`).
+  ``noise_threshold`` it is reported, and the readings fed to the controller are low-passed at
+  ``filter_hz`` (None: passed on unfiltered). The supervisor passes them unfiltered to a ZMP
+  regulator that handles the noise itself and otherwise low-passes them and fades the regulator
+  out: see `wbc.controller.safety`.
 
 Command latency (`LatencyMonitor`): the position reference the servo boards hold (``q_ref`` of
 the robot, read back like an echo) is matched against the commands sent in the last ticks; a
@@ -59,6 +61,7 @@ from typing import Any
 
 import numpy as np
 
+from wbc import kernels
 from wbc.exceptions import SafetyConfigError
 
 __all__ = [
@@ -308,8 +311,12 @@ class ForcePlausibility:
         self._prev = vals
         # 3. totals, zero channels, dead feet
         if not (invalid[0] or invalid[1]):
-            wl = sum(v for v in vals[:nl] if v > 0.0)
-            wr = sum(v for v in vals[nl:] if v > 0.0)
+            if low > 0.0:  # every reading loaded (the usual case): the same sums, cheaper
+                wl = sum(vals[:nl])
+                wr = sum(vals[nl:])
+            else:
+                wl = sum(v for v in vals[:nl] if v > 0.0)
+                wr = sum(v for v in vals[nl:] if v > 0.0)
             w = wl + wr
             if self.total_lp is None:
                 self.total_lp = w
@@ -384,7 +391,7 @@ class ForcePlausibility:
             zero_run[:] = [0] * len(zero_run)
         self._zero_any = self._low > 0
         # with a foot already dropped the total cannot be checked: blame no one else
-        blame = not any(where != "both" for where in self._causes.values())
+        blame = not self._causes or all(where == "both" for where in self._causes.values())
         if blame and self._low >= self.total_ticks:
             blamed = False
             for side, lo, hi, w in (("left", 0, nl, wl), ("right", nl, len(vals), wr)):
@@ -456,7 +463,9 @@ class EncoderPlausibility:
 
     velocity_limit (n,) [rad/s]; dt [s]; names: joint names for the reports; log: the
     `FaultLog`. `update(t, q)` returns the joint vector to give the controller (an internal
-    buffer).
+    buffer). filter_hz [Hz]: the low-pass of noisy readings, None for none (noise is still
+    detected and reported). jit: the per-tick arithmetic in compiled calls (``wbc.kernels``;
+    None: when numba is available), bit for bit the NumPy path's.
     """
 
     def __init__(
@@ -472,8 +481,9 @@ class EncoderPlausibility:
         noise_threshold: float = 5e-4,
         noise_clear: float = 2.5e-4,
         noise_tau: float = 0.2,
-        filter_hz: float = 30.0,
+        filter_hz: float | None = 30.0,
         recover_time: float = 1.0,
+        jit: bool | None = None,
     ):
         vmax = np.asarray(velocity_limit, dtype=float)
         if vmax.ndim != 1 or not np.all(np.isfinite(vmax)) or np.any(vmax <= 0):
@@ -488,7 +498,8 @@ class EncoderPlausibility:
         self.noise_threshold = _positive(noise_threshold, "noise_threshold [rad]")
         self.noise_clear = _positive(noise_clear, "noise_clear [rad]")
         self._b = -math.expm1(-self.dt / _positive(noise_tau, "noise_tau [s]"))
-        self._f = -math.expm1(-2.0 * math.pi * _positive(filter_hz, "filter_hz [Hz]") * self.dt)
+        self.filter_hz = None if filter_hz is None else _positive(filter_hz, "filter_hz [Hz]")
+        self._f = 0.0 if filter_hz is None else -math.expm1(-2.0 * math.pi * self.filter_hz * self.dt)
         self.recover_ticks = max(1, round(_positive(recover_time, "recover_time [s]") / self.dt))
         self.accepted = np.zeros(self.n)
         self._hist = np.zeros((3, self.n))  # the last three accepted readings (ring)
@@ -507,7 +518,16 @@ class EncoderPlausibility:
         self._quiet = 0
         self._ticks = 0
         self._started = False
+        self._jit = kernels.resolve(jit)
         self._set_band()
+
+    @property
+    def noise_fallback(self) -> str:
+        """What is done about detected encoder noise (the fault event's fallback)."""
+        if self.filter_hz is None:
+            return "readings passed on unfiltered (the ZMP regulator handles the noise)"
+        return (f"encoder readings low-passed at {self.filter_hz:.0f} Hz, ZMP regulator faded "
+                "out (its CoM-velocity damping would differentiate the noise)")
 
     #: the noise estimate runs every this many ticks (on three consecutive readings)
     NOISE_EVERY = 4
@@ -545,27 +565,38 @@ class EncoderPlausibility:
                 return q
             self.reset(q)
             return self.accepted
-        d = self._d
-        np.subtract(q, self.accepted, out=d)
-        np.abs(d, out=d)
-        ok = np.less_equal(d, self._band, out=self._ok)  # NaN is not ok
-        if ok.all():
-            np.copyto(self.accepted, q)
+        h = (self._h + 1) % 3
+        ok = self._ok
+        if self._jit:  # the same checks in one compiled call (it also fills hist[h] if all ok)
+            good = kernels.encoder_accept(q, self.accepted, self._band, ok, self._hist, h)
+        else:
+            d = self._d
+            np.subtract(q, self.accepted, out=d)
+            np.abs(d, out=d)
+            np.less_equal(d, self._band, out=ok)  # NaN is not ok
+            good = bool(ok.all())
+            if good:
+                np.copyto(self.accepted, q)
+                self._hist[h] = self.accepted
+        if good:
             if self._rejecting:
                 self._since.fill(1.0)
                 self._rejecting = False
                 self._set_band()
         else:
             self._reject(t, q, ok)
+            self._hist[h] = self.accepted
         self._ticks += 1
-        h = self._h = (self._h + 1) % 3
-        self._hist[h] = self.accepted
+        self._h = h
         if self._ticks % self.NOISE_EVERY == 0:
             self._noise(t, h)
         if self._spikes_open:
             self._clear_spikes(t, ok)
-        if self.filtering:
-            self.filtered += self._f * (self.accepted - self.filtered)
+        if self.filtering and self.filter_hz is not None:
+            if self._jit:
+                kernels.lowpass_toward(self.filtered, self.accepted, self._f)
+            else:
+                self.filtered += self._f * (self.accepted - self.filtered)
             return self.filtered
         return self.accepted
 
@@ -592,6 +623,14 @@ class EncoderPlausibility:
 
     def _noise(self, t: float, h: int) -> None:
         # EWMA of the squared second difference of the last three accepted readings
+        if self._jit:  # the same arithmetic, and the band, in one compiled call
+            worst_var = kernels.encoder_noise(
+                self._hist, h, self._var, self._b * self.NOISE_EVERY, self._step, self._since,
+                self.margin, self.noise_sigmas, self._band,
+            )
+            if self._ticks > 10 * self.NOISE_EVERY:
+                self._check_noise(t, math.sqrt(worst_var / 6.0) if worst_var >= 0 else math.nan)
+            return
         s2 = self._s2
         hist = self._hist
         np.subtract(hist[h], hist[h - 1], out=s2)
@@ -614,10 +653,7 @@ class EncoderPlausibility:
                 j = int(np.argmax(self._var))
                 self.log.report(t, "encoder_noise", "encoders",
                                 f"noise std up to {worst:.2e} rad ({self.names[j]})",
-                                f"encoder readings low-passed at "
-                                f"{-math.log1p(-self._f) / (2 * math.pi * self.dt):.0f} Hz, ZMP "
-                                "regulator faded out (its CoM-velocity damping would "
-                                "differentiate the noise)")
+                                self.noise_fallback)
                 self.filtering = True
                 np.copyto(self.filtered, self.accepted)
                 self._set_band()

@@ -32,6 +32,7 @@ _ABSURD_FORCE = 1e300
 """Readings above this [N] are over_range even without `max_force` (keeps sums finite)."""
 
 _F64 = np.dtype(np.float64)
+_SHAPE33 = (3, 3)
 _ZERO2 = np.zeros(2)
 _ZERO2.flags.writeable = False
 
@@ -121,7 +122,9 @@ class ZmpMeasurement:
     this one's sensors are faulty), "no_contact" (no foot loaded, no fault) or "sensor_fault"
     (no foot usable and at least one faulty). faults: e.g. ("left:nan", "right:negative");
     kinds are nan, inf (either sign), negative (finite, below −negative_tolerance) and
-    over_range (finite, above max_force).
+    over_range (finite, above max_force). The measurement of `ZmpEstimator.update_shared`
+    (the controller's, ``TickInfo.zmp``) is the exception to immutability: it is overwritten
+    in place by the next tick.
     """
 
     zmp_left: np.ndarray
@@ -152,7 +155,7 @@ class ZmpEstimator:
 
     __slots__ = (
         "_k_l", "_k_r", "_limit", "_out", "_pos_l", "_pos_r", "_px_l", "_px_r", "_py_l", "_py_r",
-        "max_force", "min_load", "negative_tolerance",
+        "_shared", "_shared_buf", "_shared_code", "max_force", "min_load", "negative_tolerance",
     )
 
     def __init__(
@@ -173,6 +176,15 @@ class ZmpEstimator:
         self._px_l, self._py_l = self._pos_l[:, 0].tolist(), self._pos_l[:, 1].tolist()
         self._px_r, self._py_r = self._pos_r[:, 0].tolist(), self._pos_r[:, 1].tolist()
         self._out = np.zeros(9)
+        # update_shared's measurement: its arrays are read-only views of _shared_buf, which the
+        # compiled kernel overwrites; _shared_code: the kernel's code behind its flags/status
+        self._shared_buf = np.zeros(9)
+        values = self._shared_buf
+        self._shared = ZmpMeasurement(
+            _readonly(values[0:2]), _readonly(values[3:5]), False, False, 0.0, 0.0, 0.5,
+            _readonly(values[7:9]), False, "no_contact", (),
+        )
+        self._shared_code = 0
 
     @property
     def left_sensor_xy(self) -> np.ndarray:
@@ -246,6 +258,53 @@ class ZmpEstimator:
             values[0:2], values[3:5], vl, vr, wl, wr, alpha, values[7:9], vl or vr, status, (),
         )
 
+    def update_shared(
+        self, f_left: ArrayLike, f_right: ArrayLike, R_left: ArrayLike | None = None,
+        R_right: ArrayLike | None = None,
+    ) -> ZmpMeasurement:
+        """`update` for a control loop: the same values, but fault-free readings on the
+        compiled path return the estimator's one shared measurement, **overwritten in place
+        by the next call** of this method (copy what you keep beyond it). Why: building a new
+        measurement costs more than the compiled estimate itself. Anything else (faults, the
+        NumPy path, other input types) returns a new one, as `update` does.
+        """
+        fl, fr = f_left, f_right
+        if not (type(fl) is np.ndarray and fl.dtype is _F64 and fl.shape == (self._k_l,)):
+            fl = _forces(f_left, self._k_l, "f_left")
+        if not (type(fr) is np.ndarray and fr.dtype is _F64 and fr.shape == (self._k_r,)):
+            fr = _forces(f_right, self._k_r, "f_right")
+        if not (  # _plain_rotation, inline
+            kernels.ENABLED
+            and type(R_left) is np.ndarray and R_left.shape == _SHAPE33 and R_left.dtype is _F64
+            and type(R_right) is np.ndarray and R_right.shape == _SHAPE33
+            and R_right.dtype is _F64
+        ):
+            return self.update(fl, fr, R_left, R_right)
+        buf = self._shared_buf
+        code = kernels.zmp_estimate(
+            fl, fr, self._pos_l, self._pos_r, R_left, R_right, self.negative_tolerance,
+            self._limit, self.min_load, buf,
+        )
+        if code < 0:
+            return self.update(fl, fr, R_left, R_right)
+        m = self._shared
+        _, _, wl, _, _, wr, alpha, _, _ = buf.tolist()
+        _SET_W_LEFT(m, wl)
+        _SET_W_RIGHT(m, wr)
+        _SET_ALPHA(m, alpha)
+        if code != self._shared_code:
+            self._shared_code = code
+            vl, vr = bool(code & 1), bool(code & 2)
+            if vl:
+                status = "ok" if vr else "single_support_left"
+            else:
+                status = "single_support_right" if vr else "no_contact"
+            _SET_LEFT_VALID(m, vl)
+            _SET_RIGHT_VALID(m, vr)
+            _SET_VALID(m, vl or vr)
+            _SET_STATUS(m, status)
+        return m
+
     def update(
         self,
         f_left: ArrayLike,
@@ -295,6 +354,22 @@ class ZmpEstimator:
             _vec2(xl, yl), _vec2(xr, yr), vl, vr, wl, wr, alpha, _vec2(ex, ey),
             vl or vr, status, tuple(faults),
         )
+
+
+# update_shared writes these fields of its frozen measurement in place (slot descriptors)
+_SET_W_LEFT = ZmpMeasurement.w_left.__set__
+_SET_W_RIGHT = ZmpMeasurement.w_right.__set__
+_SET_ALPHA = ZmpMeasurement.alpha.__set__
+_SET_LEFT_VALID = ZmpMeasurement.left_valid.__set__
+_SET_RIGHT_VALID = ZmpMeasurement.right_valid.__set__
+_SET_VALID = ZmpMeasurement.valid.__set__
+_SET_STATUS = ZmpMeasurement.status.__set__
+
+
+def _readonly(view: np.ndarray) -> np.ndarray:
+    """The view, marked read-only (its base stays writeable for the kernel)."""
+    view.flags.writeable = False
+    return view
 
 
 def _plain_rotation(R: object) -> bool:

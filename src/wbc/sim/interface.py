@@ -65,7 +65,12 @@ class RobotInterface(Protocol):
         ...
 
     def read(self) -> RobotState:
-        """The latest sensor readings (the same until the next `step`)."""
+        """The latest sensor readings (the same until the next `step`).
+
+        The returned state and its arrays belong to the caller, who may keep or modify them
+        (`wbc.sim.faults.FaultyRobot` alters them in place): a driver refilling buffers hands
+        out copies, as ``MujocoRobot`` does.
+        """
         ...
 
     def command(self, q_ref: np.ndarray) -> None:

@@ -44,6 +44,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
+from wbc import kernels
 from wbc.exceptions import ModelError, WbcError
 from wbc.model.robot import SIDES, RobotModel
 from wbc.sim.interface import RobotState
@@ -201,6 +202,13 @@ def _side_pads(robot: RobotModel, side: str) -> tuple[str, ...]:
     return tuple(name.replace("fsr", "pad") for name in frames)
 
 
+def _view_or_index(array: np.ndarray, index: np.ndarray) -> np.ndarray | None:
+    """``array[index]`` as a view when ``index`` is a contiguous ascending range, else None."""
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return array[int(index[0]) : int(index[0]) + index.size]
+    return None
+
+
 def _finite_float(value: Any, what: str) -> float:
     try:
         out = float(value)
@@ -219,6 +227,13 @@ class MujocoRobot:
     ``physics_dt`` ≤ 1 ms: the physics step [s]; ``control_dt``: the control period [s], a
     whole multiple of ``physics_dt``. Starts at the keyframe ``robot.default_posture`` if the
     model has it (else the model's first keyframe): call `settle` before measuring anything.
+    ``jit``: read the pad forces and write the command with the compiled kernels of
+    ``wbc.kernels`` (None: when numba is available); False is the reference path
+    (``mj_contactForce`` per contact, NumPy): both give the same readings bit for bit.
+
+    Per tick the sensors are read once into preallocated buffers (through views into
+    ``mjData``, built once) and `read` hands out copies of them, so a `RobotState` is the
+    caller's to keep or modify.
     """
 
     def __init__(
@@ -231,6 +246,7 @@ class MujocoRobot:
         seed: int = 0,
         physics_dt: float = 0.001,
         control_dt: float = 0.001,
+        jit: bool | None = None,
     ) -> None:
         friction = _finite_float(friction, "friction")
         physics_dt = _finite_float(physics_dt, "physics_dt")
@@ -300,6 +316,8 @@ class MujocoRobot:
             self._side_slices[side] = slice(slot - len(pads), slot)
         self._n_pads = slot
         self._force_buf = np.zeros(6)
+        self._jit = kernels.resolve(jit)
+        self._pyramidal = bool(m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL)
 
         torso = robot.torso_frame or "torso"
         body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, torso)
@@ -310,12 +328,45 @@ class MujocoRobot:
         self._imu_gyro = self._imu_sensor(mujoco.mjtSensor.mjSENS_GYRO)
         self._imu_accel = self._imu_sensor(mujoco.mjtSensor.mjSENS_ACCELEROMETER)
         self._base_free = m.njnt > 0 and m.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE
+        self._init_buffers()
 
         keys = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_KEY, k) for k in range(m.nkey)]
         self._default_key = robot.default_posture if robot.default_posture in keys else None
         if self._default_key is None and keys:
             self._default_key = keys[0]
         self.reset(self._default_key)
+
+    def _init_buffers(self) -> None:
+        """The per-tick buffers and the views into ``mjData`` they are filled from (stable:
+        MjData never reallocates its arrays)."""
+        d = self.data
+        n = self.robot.n
+        self._qpos_view = _view_or_index(d.qpos, self._qadr)
+        self._qvel_view = _view_or_index(d.qvel, self._vadr)
+        self._ctrl_view = _view_or_index(d.ctrl, self._act)
+        self._ctrl = d.ctrl
+        sd = d.sensordata
+        self._gyro_view = None if self._imu_gyro is None else sd[self._imu_gyro]
+        self._accel_view = None if self._imu_accel is None else sd[self._imu_accel]
+        self._torso_xipos = d.xipos[self._torso]
+        self._torso_xmat = d.xmat[self._torso]
+        self._torso_xfrc = d.xfrc_applied[self._torso]
+        self._q = np.zeros(n)
+        self._dq = np.zeros(n)
+        self._flat = np.zeros(self._n_pads)
+        self._sides = tuple((side, self._flat[sl]) for side, sl in self._side_slices.items())
+        self._gyro = np.zeros(3)
+        self._accel = np.zeros(3)
+        self._t = 0.0
+        self._fresh = False
+        scale = []  # the noise std of each noisy reading, in the order they are drawn
+        if self._encoder_noise > 0:
+            scale += [self._encoder_noise] * n
+        self._noise_q = len(scale)
+        if self._force_noise > 0:
+            scale += [self._force_noise] * self._n_pads
+        self._noise_scale = np.array(scale)
+        self._noise = np.zeros(len(scale)) if scale else None
 
     def _imu_sensor(self, kind: mujoco.mjtSensor) -> slice | None:
         m = self.model
@@ -357,6 +408,8 @@ class MujocoRobot:
     @property
     def q_ref(self) -> np.ndarray:
         """The reference the servos hold now [rad], after clipping (a copy)."""
+        if self._ctrl_view is not None:
+            return self._ctrl_view.copy()
         return self.data.ctrl[self._act].copy()
 
     @property
@@ -372,48 +425,77 @@ class MujocoRobot:
     def read(self) -> RobotState:
         """Sensor readings after the last step; the same (noise included) until the next step.
 
-        ``dq`` is the simulated joint velocity (exact; a real driver estimates it).
+        Every call returns fresh copies (the caller may keep or modify them). ``dq`` is the
+        simulated joint velocity (exact; a real driver estimates it).
         """
-        if self._state is None:
-            q = self.data.qpos[self._qadr].copy()
-            if self._encoder_noise > 0:
-                q += self._rng.normal(0.0, self._encoder_noise, q.shape)
-            forces = self.true_forces()
-            if self._force_noise > 0:
-                for side in SIDES:
-                    forces[side] += self._rng.normal(0.0, self._force_noise, forces[side].shape)
-            sd = self.data.sensordata
-            self._state = RobotState(
-                t=self.time,
-                q=q,
-                dq=self.data.qvel[self._vadr].copy(),
-                forces=forces,
-                gyro=np.zeros(3) if self._imu_gyro is None else sd[self._imu_gyro].copy(),
-                accel=np.zeros(3) if self._imu_accel is None else sd[self._imu_accel].copy(),
-            )
-        s = self._state
+        if not self._fresh:
+            self._sample()
+        (left, fl), (right, fr) = self._sides
         return RobotState(
-            s.t, s.q.copy(), s.dq.copy(), {k: v.copy() for k, v in s.forces.items()},
-            s.gyro.copy(), s.accel.copy(),
+            self._t, self._q.copy(), self._dq.copy(), {left: fl.copy(), right: fr.copy()},
+            self._gyro.copy(), self._accel.copy(),
         )  # fmt: skip
+
+    def _sample(self) -> None:
+        """Fill the reading buffers from the state after the last step (once per step)."""
+        d = self.data
+        q = self._q
+        if self._qpos_view is not None:
+            np.copyto(q, self._qpos_view)
+        else:
+            np.take(d.qpos, self._qadr, out=q)
+        self._pad_forces(self._flat)
+        noise = self._noise
+        if noise is not None:
+            # one draw, encoders then pads: the same stream as one draw per vector and per foot
+            self._rng.standard_normal(out=noise)
+            noise *= self._noise_scale
+            k = self._noise_q
+            if k:
+                q += noise[:k]
+            if k < noise.size:
+                self._flat += noise[k:]
+        if self._qvel_view is not None:
+            np.copyto(self._dq, self._qvel_view)
+        else:
+            np.take(d.qvel, self._vadr, out=self._dq)
+        if self._gyro_view is not None:
+            np.copyto(self._gyro, self._gyro_view)
+        if self._accel_view is not None:
+            np.copyto(self._accel, self._accel_view)
+        self._t = float(d.time)
+        self._fresh = True
 
     def command(self, q_ref: ArrayLike) -> None:
         """Joint position references [rad], shape (n,); outside the range they are clipped."""
-        q = self.robot.check_q(q_ref, "q_ref")
-        out = (q < self._ctrl_lo - _CLIP_TOL) | (q > self._ctrl_hi + _CLIP_TOL)
-        if out.any():
+        if (
+            self._jit and type(q_ref) is np.ndarray and q_ref.dtype == np.float64
+            and q_ref.shape == self._q.shape
+        ):
+            out = kernels.command_clip(q_ref, self._ctrl_lo, self._ctrl_hi, _CLIP_TOL, self._ctrl,
+                                       self._act, self._clipped_per_joint)
+            if out >= 0:
+                if out:
+                    self._clipped_commands += 1
+                return
+        q = self.robot.check_q(q_ref, "q_ref")  # raises on a wrong shape or NaN/inf
+        out_mask = (q < self._ctrl_lo - _CLIP_TOL) | (q > self._ctrl_hi + _CLIP_TOL)
+        if out_mask.any():
             self._clipped_commands += 1
-            self._clipped_per_joint += out
+            self._clipped_per_joint += out_mask
         self.data.ctrl[self._act] = np.clip(q, self._ctrl_lo, self._ctrl_hi)
 
     def step(self) -> None:
         """Advance one control period (``n_substeps`` physics steps), applying due pushes."""
         m, d = self.model, self.data
-        for _ in range(self._n_sub):
-            if self._pushes:
-                self._apply_pushes()
+        if self._n_sub == 1 and not self._pushes:
             mujoco.mj_step(m, d)
-        self._state = None
+        else:
+            for _ in range(self._n_sub):
+                if self._pushes:
+                    self._apply_pushes()
+                mujoco.mj_step(m, d)
+        self._fresh = False
 
     # --- scenario helpers -------------------------------------------------------------------
     def reset(self, posture: str | None = "stance") -> None:
@@ -446,7 +528,7 @@ class MujocoRobot:
         self._clipped_commands = 0
         self._clipped_per_joint = np.zeros(self.robot.n, dtype=int)
         self._rng = np.random.default_rng(self.seed)
-        self._state: RobotState | None = None
+        self._fresh = False
         self.initial_torso_height = self.torso_height()
 
     def posture(self) -> np.ndarray:
@@ -515,7 +597,7 @@ class MujocoRobot:
 
     def pushing(self) -> np.ndarray:
         """The push force applied during the last physics step [N] (world frame)."""
-        return self.data.xfrc_applied[self._torso, :3].copy()
+        return self._torso_xfrc[:3].copy()
 
     # --- ground truth -------------------------------------------------------------------------
     def _pad_contacts(self) -> tuple[np.ndarray, np.ndarray]:
@@ -535,13 +617,24 @@ class MujocoRobot:
     def _split(self, flat: np.ndarray) -> dict[str, np.ndarray]:
         return {side: flat[sl].copy() for side, sl in self._side_slices.items()}
 
+    def _pad_forces(self, flat: np.ndarray) -> None:
+        """Noise-free pad normal forces [N] into ``flat`` (all pads: left, then right)."""
+        d = self.data
+        if self._jit:
+            con = d.contact
+            kernels.pad_forces(con.geom, con.efc_address, con.dim, d.efc_force, self._floor,
+                               self._pad_slot, self._pyramidal, flat)
+            return
+        flat[:] = 0.0
+        buf = self._force_buf
+        for i, slot in zip(*self._pad_contacts(), strict=True):
+            mujoco.mj_contactForce(self.model, d, int(i), buf)
+            flat[slot] += max(buf[0], 0.0)
+
     def true_forces(self) -> dict[str, np.ndarray]:
         """Noise-free pad normal forces [N], side → (4,), sensor order; never negative."""
         flat = np.zeros(self._n_pads)
-        buf = self._force_buf
-        for i, slot in zip(*self._pad_contacts(), strict=True):
-            mujoco.mj_contactForce(self.model, self.data, int(i), buf)
-            flat[slot] += max(buf[0], 0.0)
+        self._pad_forces(flat)
         return self._split(flat)
 
     def pad_penetration(self) -> dict[str, np.ndarray]:
@@ -560,11 +653,11 @@ class MujocoRobot:
 
     def torso_height(self) -> float:
         """Height of the torso body's CoM above the floor [m]."""
-        return float(self.data.xipos[self._torso, 2])
+        return float(self._torso_xipos[2])
 
     def torso_tilt(self) -> float:
         """Angle of the torso's z-axis from vertical [rad]."""
-        return float(math.acos(min(1.0, max(-1.0, self.data.xmat[self._torso, 8]))))
+        return float(math.acos(min(1.0, max(-1.0, self._torso_xmat[8]))))
 
     def com_world(self) -> np.ndarray:
         """Whole-robot CoM in the world frame [m]."""

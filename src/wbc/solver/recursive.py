@@ -63,6 +63,8 @@ _PROJ_RTOL = 1e-10
 """Singular values of J̃_k below this fraction of max|J_k| are projection round-off: zero."""
 _F64 = np.dtype(np.float64)
 _NO_IDENTITY = np.zeros(0)
+_NO_TASK_J = np.zeros((0, 1))  # placeholders for the unused levels of kernels.solve_in_range
+_NO_TASK_E = np.zeros(0)
 
 
 class StackLevel(NamedTuple):
@@ -242,6 +244,7 @@ class RecursiveSolver:
         self._rows = 0
         self._work_size = 0
         self._state = np.empty(0)
+        self._lock = np.empty(0)
         self._layout(rows, self._work_needed(rows, min(rows, 6)))
 
     def _work_needed(self, rows: int, m: int) -> int:
@@ -288,12 +291,11 @@ class RecursiveSolver:
                 return dq
         return self._solve_numpy(levels)
 
-    def _solve_jit(self, levels: Sequence[StackLevel]) -> np.ndarray | None:
-        """The compiled path; None when the stack needs the NumPy path (odd types, shapes,
-        non-finite or extreme values), which then validates, rescales or raises.
-
-        Stacks of one to four task levels (and the identity level) take one compiled call,
-        longer ones one call per level."""
+    def _jit_stack(self, levels: Sequence[StackLevel]
+                   ) -> tuple[list[np.ndarray], np.ndarray | None, int, int] | None:
+        """(J, e, J, e, … of the task levels, the identity level's e or None, task rows,
+        largest level) of a stack the compiled path takes as it is; None for the NumPy path
+        (odd types or shapes)."""
         n = self.n
         count = len(levels)
         if count == 0:
@@ -327,10 +329,37 @@ class RecursiveSolver:
                     m_max = m
         except (TypeError, ValueError):  # not a (J, e) pair: the NumPy path says what is wrong
             return None
+        return tasks, identity, rows, m_max
+
+    def _buffers(self, rows: int, m_max: int) -> None:
+        """Make room for ``rows`` stacked rows in all, the largest level having ``m_max``."""
         if rows > self._rows:
             self._reserve(rows)
-        if m_max * (rows + 2 * m_max + 2 * n) >= self._work_size:
+        if m_max * (rows + 2 * m_max + 2 * self.n) >= self._work_size:
             self._reserve_work(m_max)
+
+    def fused_buffers(self, rows: int, m_max: int) -> tuple[np.ndarray, int, np.ndarray]:
+        """(state, its row capacity, lock scratch) for ``kernels.solve_in_range`` and
+        ``kernels.paper_tick`` on task levels of ``rows`` rows in all (the largest ``m_max``):
+        room is made for up to n held joints above them. Δq lands in ``state[:n]``."""
+        n = self.n
+        self._buffers(rows + n, max(m_max, n))
+        lock = self._lock
+        if lock.size < n * n + 2 * n:
+            lock = self._lock = np.empty(n * n + 2 * n)
+        return self._state, self._rows, lock
+
+    def _solve_jit(self, levels: Sequence[StackLevel]) -> np.ndarray | None:
+        """The compiled path; None when the stack needs the NumPy path (odd types, shapes,
+        non-finite or extreme values), which then validates, rescales or raises.
+
+        Stacks of one to four task levels (and the identity level) take one compiled call,
+        longer ones one call per level."""
+        stack = self._jit_stack(levels)
+        if stack is None:
+            return None
+        tasks, identity, rows, m_max = stack
+        self._buffers(rows, m_max)
         state, R = self._state, self._rows
         lam, eps, tol = self.damping, self.threshold, self.rank_tol
         has_identity = identity is not None
@@ -348,6 +377,42 @@ class RecursiveSolver:
         else:
             status = self._solve_levels(tasks, identity if has_identity else None)
         return None if status else self._dq.copy()
+
+    def solve_in_range(self, levels: Sequence[StackLevel], q: np.ndarray, lower: np.ndarray,
+                       upper: np.ndarray) -> tuple[np.ndarray, int] | None:
+        """Δq of the stack with the joints that ``q + Δq`` would drive out of
+        ``[lower, upper]`` held at their limit by a level above all tasks (the loop of
+        ``WholeBodyController._solve_in_range``), and how many joints are held, in one compiled
+        call. Δq is the solver's own buffer, overwritten by the next solve (copy what you
+        keep). None when this does not apply (NumPy path, more than four task levels, odd
+        input, a solve the kernels hand to NumPy): the caller then runs that loop itself.
+
+        ``q``, ``lower``, ``upper``: float (n,) arrays, ``q`` finite (performance only: the
+        same arithmetic as the loop, so the same Δq)."""
+        if not self.jit:
+            return None
+        stack = self._jit_stack(levels)
+        if stack is None:
+            return None
+        tasks, identity, rows, m_max = stack
+        count = len(tasks) // 2
+        if count > 4:
+            return None
+        state, capacity, lock = self.fused_buffers(rows, m_max)
+        has_identity = identity is not None
+        if identity is None:
+            identity = _NO_IDENTITY
+        J1, e1 = (tasks[0], tasks[1]) if count else (_NO_TASK_J, _NO_TASK_E)
+        J2, e2 = (tasks[2], tasks[3]) if count > 1 else (J1, e1)
+        J3, e3 = (tasks[4], tasks[5]) if count > 2 else (J1, e1)
+        J4, e4 = (tasks[6], tasks[7]) if count > 3 else (J1, e1)
+        status, held = kernels.solve_in_range(
+            count, J1, e1, J2, e2, J3, e3, J4, e4, identity, has_identity, state, capacity,
+            self.damping, self.threshold, self.rank_tol, q, lower, upper, lock,
+        )
+        if status:
+            return None
+        return self._dq, held
 
     def _solve_levels(self, tasks: list[np.ndarray], identity: np.ndarray | None) -> int:
         """Any number of task levels, one compiled call each; the status of the kernels."""

@@ -37,6 +37,8 @@ class FrameTask(Task):
         self.R_desired: np.ndarray | None = None
         self.velocity = np.zeros(self.dim)
         self._full = np.zeros(6)
+        self._J_full: np.ndarray | None = None  # the Jacobian buffer last seen, and its rows
+        self._J_rows: np.ndarray | None = None
 
     def set_target(
         self,
@@ -64,12 +66,15 @@ class FrameTask(Task):
     def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[np.ndarray, np.ndarray]:
         if self.p_desired is None or self.R_desired is None:
             self.reset(kin)
-        R, p = kin.frame_pose(self.frame)
         if kin.jit:  # the same arithmetic in one compiled call
+            R, p, J = kin.frame(self.frame)
             rows = self.rows
             kernels.pose_task(R, p, self.R_desired, self.p_desired, self._gain, self.velocity,
                               ctx.dt, rows.start, rows.stop, self.error, self._e)
-            return kin.frame_jacobian(self.frame)[rows], self._e
+            if J is not self._J_full:  # the compiled kinematics rewrite one buffer per frame
+                self._J_full, self._J_rows = J, J[rows]
+            return self._J_rows, self._e
+        R, p = kin.frame_pose(self.frame)
         self._full[:3] = self.p_desired - p
         self._full[3:] = orientation_error(R, self.R_desired)
         self.error[:] = self._full[self.rows]

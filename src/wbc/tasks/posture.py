@@ -13,7 +13,13 @@ from wbc.tasks.task import Task, TickContext, check_vector
 
 
 class PostureTask(Task):
-    """``ε = q_d − q`` on a set of joints (all by default); Jacobian = their selection rows."""
+    """``ε = q_d − q`` on a set of joints (all by default); Jacobian = their selection rows.
+
+    The target defaults to the posture at ``reset``, clipped into the joints' range: a joint
+    resting on its mechanical stop can read slightly past its range limit (HOAP-3's waist in
+    simulation, ≈ 2 mrad below 0), and a target there is unreachable, so the controller's range
+    check would hold the joint at the limit by an extra solve every tick, to the same command.
+    """
 
     unit = "rad"
 
@@ -31,6 +37,8 @@ class PostureTask(Task):
         self.jacobian = np.zeros((len(names), robot.n))
         self.jacobian[np.arange(len(names)), self.index] = 1.0
         self.desired: np.ndarray | None = None
+        self._lower = robot.lower[self.index].copy()
+        self._upper = robot.upper[self.index].copy()
 
     def set_target(self, q_desired: np.ndarray) -> None:
         """Target angles [rad] of the task's joints, shape (dim,)."""
@@ -38,7 +46,7 @@ class PostureTask(Task):
 
     def reset(self, kin: Kinematics) -> None:
         if self.desired is None:
-            self.set_target(kin.q[self.index])
+            self.set_target(np.clip(kin.q[self.index], self._lower, self._upper))
 
     def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[np.ndarray, np.ndarray]:
         if self.desired is None:
