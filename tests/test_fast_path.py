@@ -21,7 +21,7 @@ import pytest
 from wbc import kernels
 from wbc.controller import SquatReference, paper_stack
 from wbc.controller.zmp_regulation import VelocityDampingIntegral
-from wbc.exceptions import InvalidReference
+from wbc.exceptions import FrameNotFound, InvalidReference
 from wbc.model import Kinematics
 from wbc.sensing.filters import FilteredDerivative
 from wbc.sensing.zmp import HOAP3_SENSOR_XY, ZmpEstimator
@@ -140,67 +140,10 @@ def test_commands_match_across_a_stack_change(robot, recording):
     assert np.abs(fast - ref).max() < TOL
 
 
-def test_paper_tick_hands_back_to_the_general_path(robot, recording, monkeypatch):
-    """The paper stack's fused call (``kernels.paper_tick``) and the general compiled path
-    give the same commands; when the fused call reports a solve for the NumPy path, the
-    general path finishes the tick (here forced on every tick)."""
-    frames = recording[:700]
-    fused, ctrl = _replay(robot, frames, True, jit=True)
-    assert ctrl._paper is not None
-    calls = []
-
-    def failing(*a):  # the task errors are written, as on a real failure, nothing else
-        kernels.pose_task(a[0], a[1], a[2], a[3], a[4], a[5], a[6], 0, 6, a[7], a[8])
-        kernels.joint_limit_error(a[12], a[13], a[14], a[15], a[16])
-        calls.append(1)
-        return 1, 0, 0, 1.0
-
-    monkeypatch.setattr(kernels, "paper_tick", failing)
-    general, _ = _replay(robot, frames, True, jit=True)
-    assert len(calls) == len(frames)
-    assert np.array_equal(fused, general)
-
-
-def test_default_tick_hands_back_to_the_general_path(robot, recording, monkeypatch):
-    """The default stack's fused call (``kernels.default_tick``) is taken on every tick and
-    gives the general compiled path's commands; when it reports a solve for the NumPy path,
-    the general path finishes the tick (here forced on every tick)."""
-    frames = recording[:700]
-    real, taken = kernels.default_tick, []
-
-    def counted(*a):
-        taken.append(1)
-        return real(*a)
-
-    monkeypatch.setattr(kernels, "default_tick", counted)
-    fused, ctrl = _replay(robot, frames, False, jit=True)
-    assert ctrl._default is not None and len(taken) == len(frames)
-    calls = []
-
-    def failing(*a):  # the task errors are written, as on a real failure, nothing else
-        kernels.pose_task(a[0], a[1], a[2], a[3], a[4], a[5], a[6], 0, 6, a[7], a[8])
-        kernels.posture_error(a[12], a[13], a[14], a[15], a[16], a[17])
-        kernels.reference_frame(*a[19:29])
-        kernels.pose_task(a[26], a[27], a[29], a[30], a[31], a[32], a[6], a[33], a[34], a[35],
-                          a[36])
-        kernels.joint_limit_error(a[13], a[37], a[38], a[39], a[40])
-        calls.append(1)
-        return 1, 0, 0, 1.0, 0.5
-
-    monkeypatch.setattr(kernels, "default_tick", failing)
-    general, ctrl_general = _replay(robot, frames, False, jit=True)
-    assert len(calls) == len(frames)
-    assert np.array_equal(fused, general)
-    assert ctrl.sag_compensation.alpha == ctrl_general.sag_compensation.alpha
-    for a, b in zip(ctrl.tasks, ctrl_general.tasks, strict=True):
-        np.testing.assert_array_equal(a.error, b.error)
-
-
 @pytest.mark.parametrize("literal", [True, False], ids=["three_tasks", "default_stack"])
-def test_paper_tick_raising_reference_leaves_the_feet_error_current(robot, literal):
-    """A CoM reference that raises: on the fused paths (``paper_tick``, ``default_tick``), as
-    on the general one, the feet task's error is that of this tick when the error
-    propagates."""
+def test_raising_reference_leaves_the_feet_error_current(robot, literal):
+    """A CoM reference that raises: on the compiled path as on the NumPy one, the feet task's
+    error is that of this tick when the error propagates."""
     results = []
     for jit in (True, False):
         with kernels.disabled() if not jit else _nothing():
@@ -529,3 +472,42 @@ def test_frame_buffers_are_rewritten_in_place(robot, random_postures):
         np.testing.assert_allclose(p, p_ref, atol=1e-14, rtol=0)
         np.testing.assert_allclose(J, J_ref, atol=1e-14, rtol=0)
         np.testing.assert_array_equal(J_ref, ref.frame_jacobian("l_hand_tip"))
+
+
+@pytest.mark.parametrize("name", ["pelvis", "r_sole", "l_sole"])
+def test_frame_buffers_stay_current_over_updates(robot, random_postures, name):
+    """A frame queried on some updates only: its buffers and the caches stay right over the
+    next updates, also for a sole frame (whose buffers are the update's own)."""
+    fast, ref = Kinematics(robot, jit=True), Kinematics(robot, jit=False)
+    for k, q in enumerate(random_postures(robot, 4, seed=13)):
+        for kin in (fast, ref):
+            kin.update(q)
+        if k % 2 == 0:  # every other update only: the others must not see stale buffers
+            fast.frame(name)
+        for frame in (name, "l_sole", "r_sole"):
+            R, p, J = fast.frame(frame)
+            R_ref, p_ref, J_ref = ref.frame(frame)
+            np.testing.assert_allclose(R, R_ref, atol=1e-14, rtol=0)
+            np.testing.assert_allclose(p, p_ref, atol=1e-14, rtol=0)
+            np.testing.assert_allclose(J, J_ref, atol=1e-14, rtol=0)
+        np.testing.assert_allclose(fast.relative_foot_jacobian(), ref.relative_foot_jacobian(),
+                                   atol=1e-14, rtol=0)
+
+
+def test_unknown_frame_raises_alike_on_both_paths(robot):
+    """A frame task whose frame is unknown at a tick (renamed after the reset) raises on the
+    compiled path as on the NumPy one, with the feet and posture errors of that tick computed
+    before it."""
+    results = []
+    for jit in (True, False):
+        with kernels.disabled() if not jit else _nothing():
+            ctrl = paper_stack(robot, zmp="off")
+            q = robot.posture()
+            ctrl.reset(q)
+            ctrl.task("pelvis").frame = "no_such_frame"
+            with pytest.raises(FrameNotFound):
+                ctrl.step(0.0, q + 0.01)
+            results.append((ctrl.task("feet").error.copy(), ctrl.task("upper_body").error.copy()))
+    for a, b in zip(*results, strict=True):
+        np.testing.assert_allclose(a, b, atol=TOL, rtol=0)
+    assert np.abs(results[0][1]).max() > 0.0

@@ -6,10 +6,7 @@ joint-limit avoidance), fed the foot forces, on a *kinematic loop* (the command 
 the measured posture of the next) following the squat reference (3 cm at 0.25 Hz) after a
 warm-up. Each tick is timed as a whole (``perf_counter_ns`` around ``step``) and by stage
 (``TickInfo.timings_ns``: kinematics, tasks — ZMP estimate, task errors and Jacobians —,
-solve, limits). On this stack the compiled path finishes the tick in one call from the CoM
-task on (``WholeBodyController._paper_tick``), so there the feet and joint-limit errors and
-the command limits (well under a microsecond of arithmetic) count in "solve", and "limits" is
-only the bookkeeping after it.
+solve with the range check, limits).
 
 The garbage collector stays on, as in ``wbc run``: a tick allocates about one object the
 collector tracks, so a (cheap) generation-0 collection falls in about one tick of 700; timed

@@ -27,11 +27,7 @@ from wbc.model.kinematics import Kinematics
 from wbc.model.robot import SIDES, RobotModel
 from wbc.sensing.zmp import ZmpEstimator, ZmpMeasurement
 from wbc.solver.recursive import RecursiveSolver, StackLevel
-from wbc.tasks.com import ComTask
-from wbc.tasks.frame import FrameTask
 from wbc.tasks.joint_limits import JointLimitTask
-from wbc.tasks.posture import PostureTask
-from wbc.tasks.relative_foot_pose import RelativeFootPoseTask
 from wbc.tasks.task import Task, TickContext
 
 STAGES = ("kinematics", "tasks", "solve", "limits")
@@ -43,9 +39,8 @@ _Q_ABSURD = 1e4  # [rad] an encoder reading this large is a fault, not an angle
 class TickInfo:
     """Diagnostics of the last tick, overwritten in place (copy what you keep).
 
-    ``timings_ns``: duration of each stage of ``STAGES`` [ns] (on the compiled path of the
-    paper's three-task stack and of the default stack, the errors of the tasks but the CoM's,
-    the sag offsets and the limits are computed in the solve call and count in "solve");
+    ``timings_ns``: duration of each stage of ``STAGES`` [ns] ("solve" includes the range
+    check, "limits" the sag offsets, the start fade and the command limits);
     ``saturated``: joints whose command was clamped by a
     position limit this tick; ``range_locked``: joints held at their range limit by a lock
     level of the solver this tick (``_solve_in_range``; a joint the step leaves its range by
@@ -107,8 +102,6 @@ class WholeBodyController:
         self._tasks: list[Task] = []
         self._check_stack(list(tasks))
         self._tasks = list(tasks)
-        self._paper = self._paper_stack(self._tasks)
-        self._default = self._default_stack(self._tasks)
         self._old_tasks: list[Task] | None = None
         self._blend_start = 0.0
         self._blend_duration = 0.0
@@ -154,27 +147,6 @@ class WholeBodyController:
                     "must be the last of the stack"
                 )
 
-    @staticmethod
-    def _paper_stack(tasks: list[Task]) -> tuple[RelativeFootPoseTask, ComTask,
-                                                 JointLimitTask] | None:
-        """The tasks if the stack is exactly the paper's three (these classes, no subclass):
-        the compiled path then finishes each tick in one call (``_paper_tick``)."""
-        if [type(t) for t in tasks] != [RelativeFootPoseTask, ComTask, JointLimitTask]:
-            return None
-        feet, com, limits = tasks
-        return feet, com, limits
-
-    @staticmethod
-    def _default_stack(tasks: list[Task]) -> tuple[RelativeFootPoseTask, ComTask, PostureTask,
-                                                   FrameTask, JointLimitTask] | None:
-        """The tasks if the stack is ``paper_stack``'s default five (these classes, no
-        subclass): the compiled path then finishes each tick in one call (``_default_tick``)."""
-        if [type(t) for t in tasks] != [RelativeFootPoseTask, ComTask, PostureTask, FrameTask,
-                                        JointLimitTask]:
-            return None
-        feet, com, posture, frame, limits = tasks
-        return feet, com, posture, frame, limits
-
     def _change_stack(self, new: list[Task], blend_time: float | None) -> None:
         self._check_stack(new)
         duration = self.blend_time if blend_time is None else float(blend_time)
@@ -187,8 +159,6 @@ class WholeBodyController:
             self._blend_start = self.t
             self._blend_duration = duration
         self._tasks = new
-        self._paper = self._paper_stack(new)
-        self._default = self._default_stack(new)
 
     def add_task(self, task: Task, index: int | None = None, blend_time: float | None = None) -> None:
         """Insert a task at priority ``index`` (default: just above the joint-limit task)."""
@@ -314,21 +284,7 @@ class WholeBodyController:
         ctx.zmp = info.zmp = self._measure_zmp(forces)
         kin = self.kin
         if self._old_tasks is None:  # no blend: each task once, no bookkeeping
-            paper = self._paper
-            sag = self.sag_compensation
-            if paper is not None and jit and sag is None and self._start is None:
-                levels = self._paper_tick(arr, paper, kin, ctx, t1)
-                if levels is None:  # done: q_ref, info and the timings are written
-                    info.timings_ns["kinematics"] = t1 - t0
-                    return self.q_ref
-            elif (self._default is not None and jit and self._start is None
-                  and type(sag) is SagCompensation and sag._compiled(kin)):
-                levels = self._default_tick(arr, self._default, sag, kin, ctx, t1)
-                if levels is None:  # done: q_ref, info and the timings are written
-                    info.timings_ns["kinematics"] = t1 - t0
-                    return self.q_ref
-            else:
-                levels = [task.compute(kin, ctx) for task in self._tasks]
+            levels = [task.compute(kin, ctx) for task in self._tasks]
         else:
             computed: dict[int, StackLevel] = {}
             levels = self._levels(self._tasks, computed)
@@ -364,116 +320,6 @@ class WholeBodyController:
         timings["solve"] = t3 - t2
         timings["limits"] = t4 - t3
         return self.q_ref
-
-    def _paper_tick(self, q: np.ndarray, paper: tuple[RelativeFootPoseTask, ComTask,
-                    JointLimitTask], kin: Kinematics, ctx: TickContext, t1: int
-                    ) -> list | None:
-        """The paper's stack (feet ≻ CoM ≻ joint limits) on the compiled path, from the CoM
-        task's level on in one call (``kernels.paper_tick``: the feet and joint-limit errors,
-        the solve with the range check and the command limits — the kernels of the separate
-        calls, in their order, so the same command). None when done (``q_ref``, ``info`` and
-        the tasks, solve and limits timings written; the feet and joint-limit arithmetic then
-        counts in solve); else the stack's levels, for the general path to finish the tick.
-        """
-        feet, com, limits = paper
-        solver = self.solver
-        if type(solver) is not RecursiveSolver or not solver.jit:
-            return [task.compute(kin, ctx) for task in paper]
-        if feet.p_desired is None or feet.R_desired is None:
-            feet.reset(kin)
-        try:
-            J_com, e_com = com.compute(kin, ctx)
-        except Exception:
-            feet.compute(kin, ctx)  # as in the general path, where the feet come first
-            raise
-        t2 = _now()
-        R, p = kin.relative_foot_pose()
-        J_feet = kin.relative_foot_jacobian()
-        state, capacity, lock = solver.fused_buffers(J_feet.shape[0] + J_com.shape[0], 6)
-        robot, info = self.robot, self.info
-        status, held, saturated, scale = kernels.paper_tick(
-            R, p, feet.R_desired, feet.p_desired, feet._gain, feet.velocity, ctx.dt, feet.error,
-            feet._e, J_feet, J_com, e_com, kin.q, limits.q_med, -limits._beta, limits._scale,
-            limits.error, state, capacity, solver.damping, solver.threshold, solver.rank_tol, q,
-            robot.lower, robot.upper, lock, self._q_ref_prev, self._max_step, self.q_ref,
-            info.dq,
-        )
-        if status:  # the errors are written: the general path solves again and limits
-            return [(J_feet, feet._e), (J_com, e_com), (None, limits.error)]
-        t3 = _now()
-        info.range_locked = held
-        info.saturated = saturated
-        info.speed_scale = scale
-        info.blending = False
-        timings = info.timings_ns
-        timings["tasks"] = t2 - t1
-        timings["solve"] = t3 - t2
-        timings["limits"] = _now() - t3
-        return None
-
-    def _default_tick(self, q: np.ndarray, tasks: tuple[RelativeFootPoseTask, ComTask,
-                      PostureTask, FrameTask, JointLimitTask], sag: SagCompensation,
-                      kin: Kinematics, ctx: TickContext, t1: int) -> list | None:
-        """The default stack (feet ≻ CoM ≻ posture ≻ frame ≻ joint limits, model sag
-        compensation) on the compiled path, from the CoM task's level on in one call
-        (``kernels.default_tick``: the other tasks' errors, the solve with the range check, the
-        sag offsets and the command limits — the kernels of the separate calls, in their order,
-        so the same command). None when done (as ``_paper_tick``); else the stack's levels, for
-        the general path to solve again and finish the tick.
-        """
-        feet, com, posture, frame, limits = tasks
-        solver = self.solver
-        if type(solver) is not RecursiveSolver or not solver.jit:
-            return [task.compute(kin, ctx) for task in tasks]
-        if feet.p_desired is None or feet.R_desired is None:
-            feet.reset(kin)
-        try:
-            J_com, e_com = com.compute(kin, ctx)
-        except Exception:
-            feet.compute(kin, ctx)  # as in the general path, where the feet come first
-            raise
-        if posture.desired is None:
-            posture.reset(kin)
-        if frame.p_desired is None or frame.R_desired is None:
-            frame.reset(kin)
-        t2 = _now()
-        R, p = kin.relative_foot_pose()
-        J_feet = kin.relative_foot_jacobian()
-        J_post = posture.jacobian
-        Jall, mask_f, mask_ref, R_fw, p_fw, R_ref, p_ref, R_f, p_f, J_f = \
-            kin._frame_kernel_args(frame.frame)
-        rows = frame.rows
-        state, capacity, lock = solver.fused_buffers(
-            J_feet.shape[0] + J_com.shape[0] + J_post.shape[0] + rows.stop - rows.start,
-            max(J_post.shape[0], 6))
-        _, Jcom_w, com_w, R_sag, p_l, p_r = sag._compiled_views(kin)
-        robot, info, dt = self.robot, self.info, ctx.dt
-        status, held, saturated, scale, alpha = kernels.default_tick(
-            R, p, feet.R_desired, feet.p_desired, feet._gain, feet.velocity, dt, feet.error,
-            feet._e, J_feet, J_com, e_com, posture.desired, kin.q, posture.index,
-            posture._gain, posture.error, posture._e, J_post, Jall, mask_f, mask_ref, R_fw,
-            p_fw, R_ref, p_ref, R_f, p_f, J_f, frame.R_desired, frame.p_desired, frame._gain,
-            frame.velocity, rows.start, rows.stop, frame.error, frame._e, limits.q_med,
-            -limits._beta, limits._scale, limits.error, state, capacity, solver.damping,
-            solver.threshold, solver.rank_tol, q, robot.lower, robot.upper, lock, Jcom_w,
-            com_w, R_sag, p_l, p_r, sag._masks, sag.weight, sag.inv_stiffness, sag.max_offset,
-            sag.torque, sag.offset, sag.cop_shift, self._dq_total, self._q_ref_prev,
-            self._max_step, self.q_ref, info.dq,
-        )
-        if status:  # the errors are written: the general path solves again and finishes
-            return [(J_feet, feet._e), (J_com, e_com), (J_post, posture._e),
-                    (J_f[rows], frame._e), (None, limits.error)]
-        t3 = _now()
-        sag.alpha = alpha
-        info.range_locked = held
-        info.saturated = saturated
-        info.speed_scale = scale
-        info.blending = False
-        timings = info.timings_ns
-        timings["tasks"] = t2 - t1
-        timings["solve"] = t3 - t2
-        timings["limits"] = _now() - t3
-        return None
 
     def _solve_in_range(self, q: np.ndarray, levels: list) -> np.ndarray:
         """Solve the stack; joints the step would drive past their range are held at their

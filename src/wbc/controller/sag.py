@@ -136,10 +136,6 @@ class SagCompensation:
             self._views_key = key
         return self._views
 
-    def _compiled(self, kin: Kinematics) -> bool:
-        """True when ``update`` takes the compiled path (``kernels.sag_model``) for ``kin``."""
-        return kin.jit and self.forces == "model"
-
     def reset(self) -> None:
         """Forget the last offset (the compensation has no other state)."""
         self.offset[:] = 0.0
@@ -170,7 +166,7 @@ class SagCompensation:
         """Offsets (n,) [rad] for the posture of ``kin`` (already updated) and the forces.
 
         Returns an internal buffer, overwritten by the next update."""
-        if self._compiled(kin):  # the same arithmetic in one compiled call
+        if kin.jit and self.forces == "model":  # the same arithmetic in one compiled call
             J, Jcom, com, R_ref, p_l, p_r = self._compiled_views(kin)
             self.alpha = kernels.sag_model(
                 J, Jcom, com, R_ref, p_l, p_r, self._masks, self.weight, self.inv_stiffness,

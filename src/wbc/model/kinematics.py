@@ -83,6 +83,11 @@ class Kinematics:
         (R_l, p_l, m_l), (R_r, p_r, m_r) = (self._views(self._sole_id[s]) for s in SIDES)
         self._sole_views = (R_l, p_l, R_r, p_r)
         self._sole_R = (self._sole_out[0][1][0], self._sole_out[1][1][0])
+        self._com = self._buf_com
+        self._Jcom = self._buf_Jcom
+        # the caches as an update leaves them: the soles' entries only (copied, not rebuilt)
+        self._sole_poses = {fid: pose for fid, pose, _ in self._sole_out}
+        self._sole_jacobians = {fid: J for fid, _, J in self._sole_out}
         self._masks = np.stack([m_l, m_r])
 
     @property
@@ -158,9 +163,8 @@ class Kinematics:
             # the caches hold the soles' buffers (rewritten in place) and any other frame
             # queried since the last update, which is stale now
             if len(self._poses) != 2 or len(self._jacobians) != 2:
-                self._jacobians.clear()
-                self._poses.clear()
-                self._cache_soles()
+                self._poses = self._sole_poses.copy()
+                self._jacobians = self._sole_jacobians.copy()
             return
         self.q[:] = q
         self._q_full[7:] = q
@@ -194,13 +198,12 @@ class Kinematics:
         self._Jcom = self._Rt_ref @ (Jc - self._Jv_ref + skew(com - self._p_ref) @ self._Jw_ref)
 
     def _cache_soles(self) -> None:
-        """Compiled path: the CoM and the soles' entries of the caches, views of ``_buf``."""
+        """Compiled path: the CoM and the soles' entries of the caches (views of ``_buf``),
+        and only those."""
         self._com = self._buf_com
         self._Jcom = self._buf_Jcom
-        poses, jacobians = self._poses, self._jacobians
-        for fid, pose, J in self._sole_out:
-            poses[fid] = pose
-            jacobians[fid] = J
+        self._poses = self._sole_poses.copy()
+        self._jacobians = self._sole_jacobians.copy()
 
     def _check_updated(self) -> None:
         if not self._updated:
@@ -210,10 +213,15 @@ class Kinematics:
         """Pose and Jacobian of a frame, both at once (compiled path), into the caches.
 
         Each frame has its own buffers, allocated at its first query and rewritten in place
-        by the first query after each update (no allocation per tick)."""
+        by the first query after each update (no allocation per tick); a sole's are those of
+        ``update`` (the same kernel on the same data: the same values)."""
         out = self._frame_out.get(fid)
         if out is None:
-            out = ((np.empty((3, 3)), np.empty(3)), np.empty((6, self.robot.n)))
+            J = self._sole_jacobians.get(fid)
+            if J is not None:
+                out = (self._sole_poses[fid], J)
+            else:
+                out = ((np.empty((3, 3)), np.empty(3)), np.empty((6, self.robot.n)))
             self._frame_out[fid] = out
         (R, p), J = out
         R_f, p_f, mask_f = self._views(fid)
@@ -222,22 +230,6 @@ class Kinematics:
         self._poses[fid] = out[0]
         self._jacobians[fid] = J
         return out
-
-    def _frame_kernel_args(self, name: str) -> tuple[np.ndarray, ...]:
-        """Compiled path: the arguments of ``kernels.reference_frame`` for a named frame
-        (``Jall, mask_f, mask_ref, R_f, p_f, R_ref, p_ref``, then its output buffers ``R, p,
-        J``), the buffers entered in the caches of this update: the caller runs the kernel
-        before anything queries the frame (``WholeBodyController._default_tick``)."""
-        fid = self._fid(name)
-        out = self._frame_out.get(fid)
-        if out is None:
-            out = self._frame_jit(fid)
-        self._poses[fid] = out[0]
-        self._jacobians[fid] = out[1]
-        R_f, p_f, mask_f = self._views(fid)
-        R_ref, p_ref, mask_ref = self._ref_views
-        (R, p), J = out
-        return self._J_world, mask_f, mask_ref, R_f, p_f, R_ref, p_ref, R, p, J
 
     def frame(self, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``frame_pose`` and ``frame_jacobian`` of a named frame in one query: ``(R, p, J)``

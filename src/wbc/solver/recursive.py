@@ -338,10 +338,10 @@ class RecursiveSolver:
         if m_max * (rows + 2 * m_max + 2 * self.n) >= self._work_size:
             self._reserve_work(m_max)
 
-    def fused_buffers(self, rows: int, m_max: int) -> tuple[np.ndarray, int, np.ndarray]:
-        """(state, its row capacity, lock scratch) for ``kernels.solve_in_range`` and
-        ``kernels.paper_tick`` on task levels of ``rows`` rows in all (the largest ``m_max``):
-        room is made for up to n held joints above them. Δq lands in ``state[:n]``."""
+    def _range_buffers(self, rows: int, m_max: int) -> tuple[np.ndarray, int, np.ndarray]:
+        """(state, its row capacity, lock scratch) for ``kernels.solve_in_range`` on task
+        levels of ``rows`` rows in all (the largest ``m_max``): room is made for up to n held
+        joints above them. Δq lands in ``state[:n]``."""
         n = self.n
         self._buffers(rows + n, max(m_max, n))
         lock = self._lock
@@ -398,7 +398,7 @@ class RecursiveSolver:
         count = len(tasks) // 2
         if count > 4:
             return None
-        state, capacity, lock = self.fused_buffers(rows, m_max)
+        state, capacity, lock = self._range_buffers(rows, m_max)
         has_identity = identity is not None
         if identity is None:
             identity = _NO_IDENTITY
