@@ -133,9 +133,9 @@ def test_every_kind_is_listed_on_one_line():
     [
         ("force_stuk@1", "unknown fault 'force_stuk'; did you mean force_stuck"),
         ("force_stuck", "must be NAME@TIME"),
-        ("force_stuck@soon", "time must be a number"),
-        ("force_stuck@-1", "time must be in"),
-        ("force_stuck@nan", "time must be finite"),
+        ("force_stuck@soon", "time must be a finite number, got 'soon'"),
+        ("force_stuck@-1", r"time must be a finite number in \[0, 1000000\] \[s\]"),
+        ("force_stuck@nan", "time must be a finite number, got 'nan'"),
         ("force_stuck@1:channel=9", "channel must be an integer in 0..3"),
         ("force_stuck@1:side=middle", "side must be left or right"),
         ("force_stuck@1:joint=l_knee", "unknown option 'joint'"),

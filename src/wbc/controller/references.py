@@ -8,14 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wbc.exceptions import InvalidReference
-
-
-def _finite(value: float, what: str, minimum: float | None = None) -> float:
-    x = float(value)
-    if not np.isfinite(x) or (minimum is not None and x < minimum):
-        bound = "" if minimum is None else f" and >= {minimum}"
-        raise InvalidReference(f"{what} must be finite{bound}, got {value!r}")
-    return x
+from wbc.validation import real
 
 
 @dataclass
@@ -53,9 +46,9 @@ class SquatReference:
         self.start = np.array(self.start, dtype=float)
         if self.start.shape != (3,) or not np.all(np.isfinite(self.start)):
             raise InvalidReference(f"squat start must be 3 finite numbers, got {self.start}")
-        self.amplitude = _finite(self.amplitude, "squat amplitude [m]", 0.0)
-        self.frequency = _finite(self.frequency, "squat frequency [Hz]", 0.0)
-        self.t0 = _finite(self.t0, "squat start time [s]")
+        self.amplitude = real(self.amplitude, "squat amplitude [m]", InvalidReference, minimum=0.0)
+        self.frequency = real(self.frequency, "squat frequency [Hz]", InvalidReference, minimum=0.0)
+        self.t0 = real(self.t0, "squat start time [s]", InvalidReference)
         self._position = self.start.copy()
         self._velocity = np.zeros(3)
 

@@ -50,7 +50,7 @@ import pinocchio as pin
 
 from wbc import kernels
 from wbc.exceptions import InvalidGain
-from wbc.model.kinematics import Kinematics
+from wbc.model.kinematics import Kinematics, support_mask
 from wbc.model.robot import SIDES, RobotModel
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -107,20 +107,9 @@ class SagCompensation:
         self.alpha = 0.5
         self.cop_shift = np.zeros(3)
         self._unit = np.zeros(6)
-        self._masks = np.stack([self._support(self._sole_ids[side]) for side in SIDES])
+        self._masks = np.stack([support_mask(robot, self._sole_ids[side]) for side in SIDES])
         self._views_key: tuple[int, str] | None = None
         self._views: tuple[np.ndarray, ...] = ()
-
-    def _support(self, fid: int) -> np.ndarray:
-        """(n,): 1 for the joints that move frame ``fid``, 0 for the others."""
-        model = self.model
-        mask = np.zeros(self.robot.n)
-        for jid in model.supports[model.frames[fid].parentJoint]:
-            joint = model.joints[jid]
-            for v in range(joint.idx_v, joint.idx_v + joint.nv):
-                if v >= 6:
-                    mask[v - 6] = 1.0
-        return mask
 
     def _compiled_views(self, kin: Kinematics) -> tuple[np.ndarray, ...]:
         """Views into the kinematics' Pinocchio data (stable: Data never reallocates): the joint

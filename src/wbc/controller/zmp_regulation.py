@@ -28,29 +28,18 @@ from wbc import kernels
 from wbc.exceptions import InvalidGain
 from wbc.sensing.filters import FilteredDerivative, LowPass
 from wbc.sensing.zmp import ZmpMeasurement
+from wbc.validation import real
 
 REGULATORS = ("off", "paper", "damping")
 _ZERO2 = np.zeros(2)
 _ZERO2.flags.writeable = False  # read-only, like ZmpMeasurement.error
 
 
-def _finite(value: float, what: str, minimum: float | None = None, strict: bool = False) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InvalidGain(f"{what} must be a number, got {value!r}") from None
-    if not np.isfinite(x):
-        raise InvalidGain(f"{what} must be finite, got {x}")
-    if minimum is not None and (x < minimum or (strict and x == minimum)):
-        raise InvalidGain(f"{what} must be {'>' if strict else '>='} {minimum}, got {x}")
-    return x
-
-
 class ZmpRegulator(ABC):
     """Turns a ZMP measurement (and the CoM) into a CoM-reference offset on x, y [m]."""
 
     def __init__(self, dt: float):
-        self.dt = _finite(dt, "regulator dt [s]", 0.0, strict=True)
+        self.dt = real(dt, "regulator dt [s]", InvalidGain, minimum=0.0, strict=True)
         self.output = np.zeros(2)
 
     @abstractmethod
@@ -73,7 +62,7 @@ class _Gain:
         return self if obj is None else float(obj._params[self.index])
 
     def __set__(self, obj, value) -> None:
-        obj._params[self.index] = _finite(value, f"{obj._what} {self.what}", self.minimum)
+        obj._params[self.index] = real(value, f"{obj._what} {self.what}", InvalidGain, minimum=self.minimum)
 
 
 class _RateGain(_Gain):
@@ -164,8 +153,8 @@ class ComVelocityObserver:
     def __init__(self, cutoff_hz: float = 2.0, dt: float = 0.001, zmp_model: bool = False,
                  buffer: np.ndarray | None = None):
         self.zmp_model = bool(zmp_model)
-        self.cutoff_hz = _finite(cutoff_hz, "observer cutoff [Hz]", 0.0, strict=True)
-        self.dt = _finite(dt, "observer dt [s]", 0.0, strict=True)
+        self.cutoff_hz = real(cutoff_hz, "observer cutoff [Hz]", InvalidGain, minimum=0.0, strict=True)
+        self.dt = real(dt, "observer dt [s]", InvalidGain, minimum=0.0, strict=True)
         lam = 2.0 * np.pi * self.cutoff_hz
         self._l1, self._l2, self._l3 = 3.0 * lam, 3.0 * lam**2, lam**3
         if buffer is None:
@@ -296,7 +285,7 @@ class VelocityDampingIntegral(ZmpRegulator):
 
     @tau.setter
     def tau(self, value: float) -> None:
-        self._params[2] = _finite(value, "damping ZMP regulator tau [s]", 0.0, strict=True)
+        self._params[2] = real(value, "damping ZMP regulator tau [s]", InvalidGain, minimum=0.0, strict=True)
 
     @property
     def noise_band(self) -> tuple[float, float]:
@@ -305,7 +294,7 @@ class VelocityDampingIntegral(ZmpRegulator):
 
     @noise_band.setter
     def noise_band(self, band: tuple[float, float]) -> None:
-        lo, hi = (_finite(v, "damping ZMP regulator noise_band [m]", 0.0) for v in band)
+        lo, hi = (real(v, "damping ZMP regulator noise_band [m]", InvalidGain, minimum=0.0) for v in band)
         if not hi > lo:
             raise InvalidGain(f"noise_band must be (low, high) with high > low [m], got {band}")
         self._params[5:7] = lo, hi

@@ -30,6 +30,18 @@ from wbc.model.so3 import skew
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
+def support_mask(robot: RobotModel, fid: int) -> np.ndarray:
+    """(n,): 1 for the joints that move frame ``fid`` (its chain from the base), 0 elsewhere."""
+    model = robot.model
+    mask = np.zeros(robot.n)
+    for jid in model.supports[model.frames[fid].parentJoint]:
+        joint = model.joints[jid]
+        for v in range(joint.idx_v, joint.idx_v + joint.nv):
+            if v >= 6:  # the free-flyer's columns are not joints
+                mask[v - 6] = 1.0
+    return mask
+
+
 class Kinematics:
     """Per-tick kinematic quantities of a robot, expressed in the reference sole frame.
 
@@ -130,13 +142,7 @@ class Kinematics:
         (n,): 1 for the joint columns that move the frame."""
         views = self._frame_views.get(fid)
         if views is None:
-            model = self.model
-            mask = np.zeros(self.robot.n)
-            for jid in model.supports[model.frames[fid].parentJoint]:
-                joint = model.joints[jid]
-                for v in range(joint.idx_v, joint.idx_v + joint.nv):
-                    if v >= 6:
-                        mask[v - 6] = 1.0
+            mask = support_mask(self.robot, fid)
             oMf = self.data.oMf[fid]
             views = (oMf.rotation, oMf.translation, mask)
             self._frame_views[fid] = views

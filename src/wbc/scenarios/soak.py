@@ -27,22 +27,13 @@ from typing import Any
 import numpy as np
 
 from wbc.exceptions import WbcError
+from wbc.validation import real
 
 __all__ = ["SoakError", "run_soak"]
 
 
 class SoakError(WbcError):
     """A soak test is asked for with bad settings."""
-
-
-def _check(value: Any, name: str, lo: float, hi: float, strict_lo: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise SoakError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v) or v < lo or v > hi or (strict_lo and v == lo):
-        raise SoakError(f"{name} must be in {'(' if strict_lo else '['}{lo:g}, {hi:g}], got {value!r}")
-    return v
 
 
 def run_soak(
@@ -62,9 +53,9 @@ def run_soak(
     from wbc.scenarios.runner import run_scenario
     from wbc.scenarios.scenario import Scenario
 
-    duration = _check(duration, "soak duration [s]", 0.0, 86400.0, strict_lo=True)
-    window = _check(window, "soak window [s]", 0.0, 3600.0, strict_lo=True)
-    drift_bound = _check(drift_bound, "drift bound [rad]", 0.0, 3.2, strict_lo=True)
+    duration = real(duration, "soak duration [s]", SoakError, minimum=0.0, maximum=86400.0, strict=True)
+    window = real(window, "soak window [s]", SoakError, minimum=0.0, maximum=3600.0, strict=True)
+    drift_bound = real(drift_bound, "drift bound [rad]", SoakError, minimum=0.0, maximum=3.2, strict=True)
     window = min(window, duration)
     scenario = Scenario(
         "stand", duration=duration, zmp=zmp, force_noise=force_noise,

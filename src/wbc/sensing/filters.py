@@ -14,19 +14,9 @@ from numpy.typing import ArrayLike
 
 from wbc import kernels
 from wbc.exceptions import InvalidGain, SensorError
+from wbc.validation import real
 
 __all__ = ["FilteredDerivative", "LowPass", "lowpass_alpha"]
-
-
-def _positive(value: float, name: str, unit: str) -> float:
-    """Return `value` as a float, raising `InvalidGain` unless it is finite and > 0."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InvalidGain(f"{name} must be a positive number [{unit}], got {value!r}") from exc
-    if not math.isfinite(v) or v <= 0.0:
-        raise InvalidGain(f"{name} must be finite and > 0 [{unit}], got {value!r}")
-    return v
 
 
 def _shape(shape: int | tuple[int, ...]) -> tuple[int, ...]:
@@ -57,8 +47,8 @@ def lowpass_alpha(cutoff_hz: float, dt: float) -> float:
 
     cutoff_hz: cut-off frequency [Hz] (> 0); dt: sample period [s] (> 0). Raises `InvalidGain`.
     """
-    f = _positive(cutoff_hz, "cutoff_hz", "Hz")
-    h = _positive(dt, "dt", "s")
+    f = real(cutoff_hz, "cutoff_hz", InvalidGain, minimum=0.0, strict=True, unit="Hz")
+    h = real(dt, "dt", InvalidGain, minimum=0.0, strict=True, unit="s")
     return -math.expm1(-2.0 * math.pi * f * h)
 
 

@@ -63,6 +63,7 @@ import numpy as np
 
 from wbc import kernels
 from wbc.exceptions import SafetyConfigError
+from wbc.validation import real
 
 __all__ = [
     "EncoderPlausibility",
@@ -148,16 +149,6 @@ class FaultLog:
         return [e.to_dict() for e in self.events]
 
 
-def _positive(value: Any, what: str, strict: bool = True) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise SafetyConfigError(f"{what} must be a number, got {value!r}") from None
-    if not math.isfinite(v) or v < 0 or (strict and v == 0):
-        raise SafetyConfigError(f"{what} must be finite and {'> 0' if strict else '>= 0'}, got {value!r}")
-    return v
-
-
 DELAY_FALLBACK = ("ZMP regulator faded out (with a delayed command its CoM-velocity damping "
                   "oscillates)")
 _DROP_FOOT = "ZMP term of this foot dropped (the other foot's ZMP only)"
@@ -202,25 +193,32 @@ class ForcePlausibility:
         recover_time: float = 1.0,
         invalid_hold: float = 0.5,
     ):
-        self.weight = _positive(weight, "robot weight [N]")
-        self.dt = _positive(dt, "dt [s]")
+        self.weight = real(weight, "robot weight [N]", SafetyConfigError, minimum=0.0, strict=True)
+        self.dt = real(dt, "dt [s]", SafetyConfigError, minimum=0.0, strict=True)
         self.n = (int(n_left), int(n_right))
         self.log = log if log is not None else FaultLog()
-        self.max_force = math.inf if max_force is None else _positive(max_force, "max_force [N]")
-        self.negative_limit = -_positive(negative_limit, "negative_limit [N]", strict=False)
-        self.zero_level = _positive(zero_level, "zero_level [N]")
-        self.stuck_ticks = max(2, round(_positive(stuck_time, "stuck_time [s]") / self.dt))
-        self.stuck_min = _positive(stuck_min, "stuck_min [N]", strict=False)
-        self.stuck_others = _positive(stuck_others, "stuck_others [N]", strict=False)
-        self.total_low = _positive(total_low, "total_low")
-        self.total_high = _positive(total_high, "total_high")
+        self.max_force = (math.inf if max_force is None
+                          else real(max_force, "max_force [N]", SafetyConfigError, minimum=0.0, strict=True))
+        self.negative_limit = -real(negative_limit, "negative_limit [N]", SafetyConfigError, minimum=0.0)
+        self.zero_level = real(zero_level, "zero_level [N]", SafetyConfigError, minimum=0.0, strict=True)
+        stuck_time = real(stuck_time, "stuck_time [s]", SafetyConfigError, minimum=0.0, strict=True)
+        self.stuck_ticks = max(2, round(stuck_time / self.dt))
+        self.stuck_min = real(stuck_min, "stuck_min [N]", SafetyConfigError, minimum=0.0)
+        self.stuck_others = real(stuck_others, "stuck_others [N]", SafetyConfigError, minimum=0.0)
+        self.total_low = real(total_low, "total_low", SafetyConfigError, minimum=0.0, strict=True)
+        self.total_high = real(total_high, "total_high", SafetyConfigError, minimum=0.0, strict=True)
         if not self.total_low < 1.0 < self.total_high:
             raise SafetyConfigError("total_low must be < 1 < total_high (fractions of the weight)")
-        self._a = -math.expm1(-2.0 * math.pi * _positive(total_cutoff_hz, "total_cutoff_hz") * self.dt)
-        self.total_ticks = max(1, round(_positive(total_time, "total_time [s]") / self.dt))
-        self.swap_ticks = max(1, round(_positive(swap_time, "swap_time [s]") / self.dt))
-        self.recover_ticks = max(1, round(_positive(recover_time, "recover_time [s]") / self.dt))
-        self.invalid_ticks = max(1, round(_positive(invalid_hold, "invalid_hold [s]") / self.dt))
+        cutoff = real(total_cutoff_hz, "total_cutoff_hz", SafetyConfigError, minimum=0.0, strict=True)
+        self._a = -math.expm1(-2.0 * math.pi * cutoff * self.dt)
+        total_time = real(total_time, "total_time [s]", SafetyConfigError, minimum=0.0, strict=True)
+        swap_time = real(swap_time, "swap_time [s]", SafetyConfigError, minimum=0.0, strict=True)
+        recover_time = real(recover_time, "recover_time [s]", SafetyConfigError, minimum=0.0, strict=True)
+        invalid_hold = real(invalid_hold, "invalid_hold [s]", SafetyConfigError, minimum=0.0, strict=True)
+        self.total_ticks = max(1, round(total_time / self.dt))
+        self.swap_ticks = max(1, round(swap_time / self.dt))
+        self.recover_ticks = max(1, round(recover_time / self.dt))
+        self.invalid_ticks = max(1, round(invalid_hold / self.dt))
         self._zeros = {side: np.zeros(k) for side, k in zip(SIDES, self.n, strict=True)}
         self.reset()
 
@@ -489,18 +487,23 @@ class EncoderPlausibility:
         if vmax.ndim != 1 or not np.all(np.isfinite(vmax)) or np.any(vmax <= 0):
             raise SafetyConfigError("velocity_limit must be a vector of finite speeds > 0 [rad/s]")
         self.n = vmax.size
-        self.dt = _positive(dt, "dt [s]")
+        self.dt = real(dt, "dt [s]", SafetyConfigError, minimum=0.0, strict=True)
         self.names = tuple(names) if names is not None else tuple(f"joint {i}" for i in range(self.n))
         self.log = log if log is not None else FaultLog()
-        self._step = vmax * self.dt * _positive(speed_factor, "speed_factor")
-        self.margin = _positive(margin, "margin [rad]", strict=False)
-        self.noise_sigmas = _positive(noise_sigmas, "noise_sigmas", strict=False)
-        self.noise_threshold = _positive(noise_threshold, "noise_threshold [rad]")
-        self.noise_clear = _positive(noise_clear, "noise_clear [rad]")
-        self._b = -math.expm1(-self.dt / _positive(noise_tau, "noise_tau [s]"))
-        self.filter_hz = None if filter_hz is None else _positive(filter_hz, "filter_hz [Hz]")
+        speed_factor = real(speed_factor, "speed_factor", SafetyConfigError, minimum=0.0, strict=True)
+        self._step = vmax * self.dt * speed_factor
+        self.margin = real(margin, "margin [rad]", SafetyConfigError, minimum=0.0)
+        self.noise_sigmas = real(noise_sigmas, "noise_sigmas", SafetyConfigError, minimum=0.0)
+        self.noise_threshold = real(noise_threshold, "noise_threshold [rad]", SafetyConfigError, minimum=0.0,
+                                    strict=True)
+        self.noise_clear = real(noise_clear, "noise_clear [rad]", SafetyConfigError, minimum=0.0, strict=True)
+        noise_tau = real(noise_tau, "noise_tau [s]", SafetyConfigError, minimum=0.0, strict=True)
+        self._b = -math.expm1(-self.dt / noise_tau)
+        self.filter_hz = (None if filter_hz is None
+                          else real(filter_hz, "filter_hz [Hz]", SafetyConfigError, minimum=0.0, strict=True))
         self._f = 0.0 if filter_hz is None else -math.expm1(-2.0 * math.pi * self.filter_hz * self.dt)
-        self.recover_ticks = max(1, round(_positive(recover_time, "recover_time [s]") / self.dt))
+        recover_time = real(recover_time, "recover_time [s]", SafetyConfigError, minimum=0.0, strict=True)
+        self.recover_ticks = max(1, round(recover_time / self.dt))
         self.accepted = np.zeros(self.n)
         self._hist = np.zeros((3, self.n))  # the last three accepted readings (ring)
         self._h = 0

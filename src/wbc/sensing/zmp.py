@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 
 from wbc import kernels
 from wbc.exceptions import InvalidGain, SensorError
+from wbc.validation import real
 
 __all__ = ["HOAP3_SENSOR_XY", "ZmpEstimator", "ZmpMeasurement", "zmp_from_forces"]
 
@@ -78,18 +79,6 @@ def _rotation(R: ArrayLike | None, name: str) -> tuple[float, float, float, floa
     if not math.isfinite(r00 + r01 + r10 + r11):
         raise SensorError(f"{name}: rotation must be finite")
     return r00, r01, r10, r11
-
-
-def _threshold(value: float, name: str, strict: bool) -> float:
-    """A finite threshold [N], > 0 if `strict` else ≥ 0; raises `InvalidGain` otherwise."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InvalidGain(f"{name} must be a number [N], got {value!r}") from exc
-    if not math.isfinite(v) or v < 0.0 or (strict and v == 0.0):
-        bound = "> 0" if strict else ">= 0"
-        raise InvalidGain(f"{name} must be finite and {bound} [N], got {value!r}")
-    return v
 
 
 def zmp_from_forces(forces: ArrayLike, positions: ArrayLike) -> tuple[np.ndarray, float]:
@@ -168,9 +157,11 @@ class ZmpEstimator:
     ) -> None:
         self._pos_l = _positions(left_sensor_xy, "left_sensor_xy")
         self._pos_r = _positions(right_sensor_xy, "right_sensor_xy")
-        self.min_load = _threshold(min_load, "min_load", strict=True)
-        self.negative_tolerance = _threshold(negative_tolerance, "negative_tolerance", False)
-        self.max_force = None if max_force is None else _threshold(max_force, "max_force", True)
+        self.min_load = real(min_load, "min_load", InvalidGain, minimum=0.0, strict=True, unit="N")
+        self.negative_tolerance = real(negative_tolerance, "negative_tolerance", InvalidGain, minimum=0.0,
+                                       unit="N")
+        self.max_force = (None if max_force is None
+                          else real(max_force, "max_force", InvalidGain, minimum=0.0, strict=True, unit="N"))
         self._limit = _ABSURD_FORCE if self.max_force is None else self.max_force
         self._k_l, self._k_r = self._pos_l.shape[0], self._pos_r.shape[0]
         self._px_l, self._py_l = self._pos_l[:, 0].tolist(), self._pos_l[:, 1].tolist()

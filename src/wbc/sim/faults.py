@@ -41,6 +41,7 @@ import numpy as np
 
 from wbc.exceptions import FaultSpecError
 from wbc.sim.interface import RobotInterface, RobotState
+from wbc.validation import real
 
 __all__ = [
     "FAULT_KINDS",
@@ -136,13 +137,10 @@ class Fault:
         if self.kind not in FAULT_KINDS:
             raise FaultSpecError(_unknown(self.kind))
         kind = FAULT_KINDS[self.kind]
-        at = _number(self.at, f"{self.kind}: time")
-        if at < 0 or at > 1e6:
-            raise FaultSpecError(f"{self.kind}: time must be in [0, 1e6] s, got {self.at}")
+        real(self.at, f"{self.kind}: time", FaultSpecError, minimum=0.0, maximum=1e6, unit="s")
         if self.duration is not None:
-            d = _number(self.duration, f"{self.kind}: duration", allow_inf=True)
-            if d < 0:
-                raise FaultSpecError(f"{self.kind}: duration must be >= 0 s, got {self.duration}")
+            real(self.duration, f"{self.kind}: duration", FaultSpecError, minimum=0.0, allow_inf=True,
+                 unit="s")
         if self.side not in SIDES:
             raise FaultSpecError(f"{self.kind}: side must be left or right, got {self.side!r}")
         if isinstance(self.channel, bool) or not isinstance(self.channel, int | np.integer) or not (
@@ -158,7 +156,7 @@ class Fault:
             hint = f" (did you mean {', '.join(close)}?)" if close else ""
             raise FaultSpecError(f"{self.kind}: unknown joint {self.joint!r}{hint}")
         if self.value is not None:
-            v = _number(self.value, f"{self.kind}: value")
+            v = real(self.value, f"{self.kind}: value", FaultSpecError)
             if kind.value is None:
                 raise FaultSpecError(f"{self.kind} takes no value")
             if self.kind == "encoder_noise" and not 0 < v <= 0.5:
@@ -212,18 +210,6 @@ def _unknown(name: str) -> str:
     return f"unknown fault {name!r}; {hint}known faults: {', '.join(FAULT_KINDS)} (wbc faults lists them)"
 
 
-def _number(value: Any, what: str, allow_inf: bool = False) -> float:
-    if isinstance(value, bool):
-        raise FaultSpecError(f"{what} must be a number, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise FaultSpecError(f"{what} must be a number, got {value!r}") from None
-    if math.isnan(v) or (math.isinf(v) and not allow_inf):
-        raise FaultSpecError(f"{what} must be finite, got {value!r}")
-    return v
-
-
 def parse_fault(text: str) -> Fault:
     """A fault from ``NAME@TIME[:key=value,...]`` (keys: side, channel, joint, value, duration).
 
@@ -238,7 +224,7 @@ def parse_fault(text: str) -> Fault:
     if name not in FAULT_KINDS:
         raise FaultSpecError(_unknown(name))
     when, _, options = rest.partition(":")
-    at = _number(when.strip(), f"fault {text!r}: time")
+    at = real(when.strip(), f"fault {text!r}: time", FaultSpecError)
     fields: dict[str, Any] = {}
     kind = FAULT_KINDS[name]
     allowed = {"duration", *kind.keys}
@@ -258,7 +244,7 @@ def parse_fault(text: str) -> Fault:
             except ValueError:
                 raise FaultSpecError(f"fault {text!r}: channel must be an integer, got {val!r}") from None
         elif key in ("value", "duration"):
-            fields[key] = _number(val, f"fault {text!r}: {key}", allow_inf=key == "duration")
+            fields[key] = real(val, f"fault {text!r}: {key}", FaultSpecError, allow_inf=key == "duration")
         else:
             fields[key] = val
     return Fault(name, at, **fields).validate()

@@ -48,6 +48,7 @@ from wbc import kernels
 from wbc.exceptions import ModelError, WbcError
 from wbc.model.robot import SIDES, RobotModel
 from wbc.sim.interface import RobotState
+from wbc.validation import real
 
 __all__ = [
     "FALL_HEIGHT_RATIO",
@@ -209,16 +210,6 @@ def _view_or_index(array: np.ndarray, index: np.ndarray) -> np.ndarray | None:
     return None
 
 
-def _finite_float(value: Any, what: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise SimulationError(f"{what} must be a number, got {value!r}") from None
-    if not math.isfinite(out):
-        raise SimulationError(f"{what} must be finite, got {out}")
-    return out
-
-
 class MujocoRobot:
     """A simulated robot implementing `wbc.sim.interface.RobotInterface`.
 
@@ -248,15 +239,12 @@ class MujocoRobot:
         control_dt: float = 0.001,
         jit: bool | None = None,
     ) -> None:
-        friction = _finite_float(friction, "friction")
-        physics_dt = _finite_float(physics_dt, "physics_dt")
-        control_dt = _finite_float(control_dt, "control_dt")
-        self._force_noise = _finite_float(force_noise_std, "force_noise_std")
-        self._encoder_noise = _finite_float(encoder_noise_std, "encoder_noise_std")
-        if friction <= 0:
-            raise SimulationError(f"friction must be > 0, got {friction}")
-        if self._force_noise < 0 or self._encoder_noise < 0:
-            raise SimulationError("noise standard deviations must be >= 0")
+        friction = real(friction, "friction", SimulationError, minimum=0.0, strict=True)
+        physics_dt = real(physics_dt, "physics_dt", SimulationError)
+        control_dt = real(control_dt, "control_dt", SimulationError)
+        self._force_noise = real(force_noise_std, "force_noise_std", SimulationError, minimum=0.0, unit="N")
+        self._encoder_noise = real(encoder_noise_std, "encoder_noise_std", SimulationError, minimum=0.0,
+                                   unit="rad")
         if not 0 < physics_dt <= 0.001 + 1e-12:
             raise SimulationError(f"physics_dt must be in (0, 0.001] s, got {physics_dt}")
         n_sub = round(control_dt / physics_dt)
@@ -543,9 +531,7 @@ class MujocoRobot:
         sway that the drop onto the pads excites (damping ratio ≈ 0.3 without it) and cannot
         change the rest posture, which is static. 0 settles on the servos alone.
         """
-        base_damping = _finite_float(base_damping, "base_damping")
-        if base_damping < 0:
-            raise SimulationError(f"base_damping must be >= 0, got {base_damping}")
+        base_damping = real(base_damping, "base_damping", SimulationError, minimum=0.0)
         self.command(self._posture)
         saved = self.model.dof_damping[:6].copy()
         if self._base_free:
@@ -558,9 +544,7 @@ class MujocoRobot:
 
     def run(self, seconds: float) -> None:
         """Step for ``seconds`` [s] with the current command."""
-        seconds = _finite_float(seconds, "seconds")
-        if seconds < 0:
-            raise SimulationError(f"seconds must be >= 0, got {seconds}")
+        seconds = real(seconds, "seconds", SimulationError, minimum=0.0, unit="s")
         for _ in range(round(seconds / self._dt)):
             self.step()
 
@@ -575,10 +559,8 @@ class MujocoRobot:
             force = np.append(force, 0.0)
         if force.shape != (3,) or not np.isfinite(force).all():
             raise SimulationError(f"push force must be 3 finite numbers [N], got {force_xyz!r}")
-        t0 = self.time if start is None else _finite_float(start, "push start")
-        duration = _finite_float(duration, "push duration")
-        if duration <= 0:
-            raise SimulationError(f"push duration must be > 0 s, got {duration}")
+        t0 = self.time if start is None else real(start, "push start", SimulationError, unit="s")
+        duration = real(duration, "push duration", SimulationError, minimum=0.0, strict=True, unit="s")
         if t0 + duration <= self.time:
             raise SimulationError(f"push ends at {t0 + duration} s, before now ({self.time} s)")
         p = Push(force, t0, duration)
