@@ -76,7 +76,8 @@ def stand(zmp: str, force: float = 0.0, direction: float = 0.0, duration: float 
 
 
 def survives(scenario: Scenario, checks: bool = True) -> bool:
-    return not run(scenario, checks)["fell"]
+    """No fall and no safe state (a run the supervisor stopped early did not survive)."""
+    return run(scenario, checks)["survived"]
 
 
 def bisect(ok: Callable[[float], bool], lo: float, hi: float, tol: float,

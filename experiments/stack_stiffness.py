@@ -3,15 +3,16 @@
 only (steady error ≈ τ/k per unit gain). Per candidate (a JSON dict): the largest forward
 force held 1.5 s (the bisection of ``stand_pushes.py``: [0, 14] N, 0.1 N), the recovery after
 1 N·s forward and its swing past the centre, the standing ZMP RMS, the trunk bend at 7 N, and
-with ``--full`` the short pushes in the four directions, the same with noise (checks off)
-and the 20 s squat.
+with ``--full`` the short pushes in the four directions, the recovery and standing RMS with
+noise (checks off) and the 20 s squat. A run the safety supervisor stops early counts as a
+fall (``_common.survives`` counts it as survived).
 
     python experiments/stack_stiffness.py '{}' '{"gain": {"pelvis": 3}}' [--full]
 
 Candidate keys (all optional):
 
 - ``stack``: keywords of ``paper_stack`` (``pelvis_gain`` … within (0, 1]);
-- ``gain``: ``{task name: g}`` per-tick gains set on the built stack, allowed > 1 (the
+- ``gain``: ``{task name: g or [g per row]}`` per-tick gains set on the built stack, allowed > 1 (the
   tasks' gain setter caps them at 1, so they are written past it: prototype only);
 - ``move``: ``{task name: priority index}`` (e.g. ``{"pelvis": 1}``: above the CoM);
 - ``loop``: ``{task name: {"ki": 1/s, "limit": rad, "kd": s, "cutoff": Hz}}`` an integral
@@ -48,6 +49,7 @@ from _common import (
     run_logged,
     save,
     stand,
+    survives,
     table,
     zmp_rms,
 )
@@ -106,7 +108,7 @@ def _stack(robot: Any, *, gain: dict | None = None, move: dict | None = None,
     ctrl = paper_stack(robot, **kw)
     for name, g in (gain or {}).items():
         task = ctrl.task(name)
-        task._gain = np.full(task.dim, float(g))  # past the setter's cap of 1 (prototype)
+        task._gain = np.broadcast_to(np.asarray(g, dtype=float), (task.dim,)).copy()  # > 1
     for name, index in (move or {}).items():
         ctrl.move_task(name, int(index), blend_time=0.0)
     if loop:
@@ -152,13 +154,6 @@ def _swing(summary: dict, lg: dict) -> float | None:
     if summary["fell"] or lg["time"][-1] < PUSH_AT + SHORT + 0.5:
         return None
     return 1e3 * overshoot(lg, PUSH_AT + SHORT)
-
-
-def survives(scenario: Scenario, checks: bool = True) -> bool:
-    """No fall and no stop before the end (the supervisor's safe state ends a run early:
-    an unstable stack must not count as surviving)."""
-    s = run(scenario, checks)
-    return not s["fell"] and s["duration_s"] >= scenario.duration - 0.01
 
 
 def largest_sustained(kw: dict) -> float:

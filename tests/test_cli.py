@@ -33,3 +33,13 @@ def test_run_stand_writes_summary(tmp_path, capsys):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["scenario"] == "stand" and not summary["fell"]
     assert "stayed up" in capsys.readouterr().out
+
+
+def test_run_knocked_over_exits_1(tmp_path, capsys):
+    code = main(["run", "stand", "--duration", "3", "--push-force", "80", "--push-at", "0.5",
+                 "--push-duration", "0.3", "--out", str(tmp_path), "--quiet"])
+    assert code == 1
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert not summary["survived"]
+    out = capsys.readouterr().out
+    assert "FELL" in out or "STOPPED by the safety supervisor" in out

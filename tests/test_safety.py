@@ -136,6 +136,7 @@ def test_a_fall_puts_the_controller_in_its_safe_state(knocked_over):
     assert any(f["kind"] == "fall_detected" for f in summary["faults"])
     # detected before the simulator's own criterion (torso tilt > 0.8 rad or height < 60 %)
     assert summary["fall_time_s"] is None or state["time_s"] < summary["fall_time_s"]
+    assert not summary["survived"]  # stopped by the supervisor: a failure, fallen or not
     after = log.col("time") > state["time_s"] + 0.01
     qref = np.column_stack([log.col(c) for c in log.columns if c.startswith("qref_")])[after]
     assert after.any() and np.ptp(qref, axis=0).max() == 0.0  # frozen

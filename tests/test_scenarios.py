@@ -23,7 +23,7 @@ def pushed(tmp_path_factory):
 
 def test_stand_survives_a_forward_push_and_the_zmp_returns(pushed):
     summary, _ = pushed
-    assert not summary["fell"]
+    assert not summary["fell"] and summary["survived"] and summary["safe_state"] is None
     assert summary["nan_commands"] == 0
     assert summary["limit_violations"] == 0
     # the push moves the ZMP well away from the sole centre, then it comes back within 1 s
@@ -63,7 +63,7 @@ def test_a_strong_push_is_reported_as_a_fall():
     summary = run_scenario(
         Scenario("stand", duration=3.0, push=Push(80.0, 0.0, 0.5, 0.3)), None, progress=False
     )
-    assert summary["fell"]
+    assert summary["fell"] and not summary["survived"]
     assert summary["fall_time_s"] is not None and summary["fall_time_s"] > 0.5
 
 

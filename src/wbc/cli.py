@@ -70,7 +70,7 @@ def _scenario_from_args(args: argparse.Namespace):  # -> Scenario
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    """Run a scenario in simulation; exit 1 if the robot fell."""
+    """Run a scenario in simulation; exit 1 if the robot fell or the supervisor stopped it."""
     from pathlib import Path
 
     from wbc.scenarios import run_scenario
@@ -82,7 +82,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     summary = run_scenario(scenario, out, progress=not args.quiet, video=video,
                            checks=not args.no_checks)
     print(format_summary(summary, out))
-    return 1 if summary["fell"] else 0
+    return 0 if summary.get("survived", not summary["fell"]) else 1
 
 
 def _output_folder(out) -> None:
@@ -187,7 +187,12 @@ def format_summary(summary: dict, out) -> str:
         v = summary.get(key)
         return "n/a" if v is None else f"{1000 * v:.2f} mm"
 
-    outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "stayed up"
+    if summary["fell"]:
+        outcome = f"FELL at {summary['fall_time_s']:.2f} s"
+    elif summary.get("safe_state"):
+        outcome = f"STOPPED by the safety supervisor at {summary['safe_state']['time_s']:.2f} s"
+    else:
+        outcome = "stayed up"
     lines = [
         f"scenario {summary['scenario']} ({summary['duration_s']:.2f} s simulated, ZMP regulation "
         f"{summary['zmp_mode']}): {outcome}",

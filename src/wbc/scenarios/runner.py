@@ -227,6 +227,9 @@ def run_scenario(
         sim.clipped_commands, log,
     )
     summary.update(_safety_summary(supervisor, bot, ctrl_us[:done], tick_us[:done]))
+    # a run the supervisor stopped (safe state: the task controller gave up) did not survive,
+    # even when the robot, holding its last command, had not fallen yet when the run ended
+    summary["survived"] = not summary["fell"] and summary["safe_state"] is None
     if series is not None:
         series.update(log=log, time=times[:done], tick_us=tick_us[:done], zmp_err=zmp_err[:done])
     if out is not None:

@@ -4,8 +4,9 @@ Short pushes last 0.1 s and are graded by their impulse [N·s]; sustained ones l
 graded by their force [N]. Every push is run with and without ZMP regulation (``off`` and the
 default ``damping``), each run in its own process (`concurrent.futures.ProcessPoolExecutor`).
 `sweep_pushes` writes ``pushes.csv`` (one row per run: direction, duration, force, impulse, zmp
-mode, fell, recovery time, peak ZMP error), ``push_map.png`` (polar plots of the largest push
-survived per direction, one curve per ZMP mode) and ``sweep.json`` (the grid and the largest
+mode, fell — a fall or the supervisor's safe state —, recovery time, peak ZMP error),
+``push_map.png`` (polar plots of the largest push survived per direction, one curve per ZMP
+mode) and ``sweep.json`` (the grid and the largest
 pushes survived).
 
 "Largest survived" in a direction is conservative: the largest strength of the grid such that
@@ -162,7 +163,7 @@ def run_case(case: PushCase) -> dict[str, Any]:
         "force_n": round(case.force, 6),
         "impulse_ns": round(case.impulse, 6),
         "zmp": case.zmp,
-        "fell": bool(s["fell"]),
+        "fell": not s["survived"],  # a fall, or the supervisor's safe state
         "fall_time_s": s["fall_time_s"],
         "recovery_time_s": s.get("zmp_recovery_time_s"),
         "peak_zmp_err_m": s.get("zmp_err_peak_after_push_m"),
