@@ -100,6 +100,22 @@ def test_the_default_regulator_behaves_with_sensor_noise():
     assert raw["zmp_err_rms_m"] > 3 * quiet["zmp_err_rms_m"]
 
 
+def test_encoder_quantisation_does_not_shake_the_standing_robot():
+    """HOAP-3's encoder quantisation (1/209°, as 2.4e-5 rad white noise) with the supervisor on:
+    the noise meter hands the damping to the observer, so the standing ZMP stays quiet (the
+    20 Hz derivative alone made 17–18 mm of ZMP RMS of it)."""
+    def run(**gains):
+        return run_scenario(
+            Scenario("stand", duration=2.5, force_noise=0.3, encoder_noise=2.4e-5,
+                     zmp_gains=gains), None, progress=False,
+        )
+
+    quiet = run()
+    assert quiet["survived"] and quiet["zmp_err_rms_m"] < 0.0025  # ≈ 1.7 mm, start included
+    raw = run(observer_hz=None)
+    assert raw["zmp_err_rms_m"] > 5 * quiet["zmp_err_rms_m"]
+
+
 @pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed")
 def test_the_runners_compiled_command_check_matches_numpy(robot):
     """``kernels.command_check`` (the runner's per-tick check) flags exactly what the NumPy

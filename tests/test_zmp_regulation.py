@@ -354,9 +354,9 @@ def test_noise_switch_hands_the_damping_to_the_observer_only_with_encoder_noise(
 def test_noise_meter_reads_white_noise_and_ignores_motion_and_single_jumps():
     rng = np.random.default_rng(3)
     meter = _NoiseMeter(DT)
-    for x in rng.normal(0.0, 4e-5, (3000, 2)):  # in the switch's band (2e-5 to 6e-5 m)
+    for x in rng.normal(0.0, 5e-6, (3000, 2)):  # in the switch's band (3e-6 to 7e-6 m)
         sigma = meter.update(x)
-    assert sigma == pytest.approx(4e-5, rel=0.15)
+    assert sigma == pytest.approx(5e-6, rel=0.15)
     meter = _NoiseMeter(DT)
     t = np.arange(3000) * DT
     for k in range(3000):  # a fast but smooth sway, then one 5 mm jump
@@ -443,7 +443,7 @@ def _realistic_inputs(seed: int, encoder_noise: float, ticks: int = 3000):
 
 
 @pytest.mark.skipif(not kernels.ENABLED, reason="compiled kernels off")
-@pytest.mark.parametrize("encoder_noise", [0.0, 4e-5, 2e-4], ids=["clean", "in_band", "noisy"])
+@pytest.mark.parametrize("encoder_noise", [0.0, 5e-6, 2e-4], ids=["clean", "in_band", "noisy"])
 @pytest.mark.parametrize("make", [
     lambda: VelocityDampingIntegral(ki=5.0, kd=0.1, ell_max=0.015),
     lambda: VelocityDampingIntegral(),
@@ -455,7 +455,7 @@ def test_compiled_update_matches_the_numpy_path(make, encoder_noise):
     output, integral and noise weight over 3000 ticks with noise, invalid ticks and a reset."""
     fast, ref = make(), make()
     if isinstance(fast, VelocityDampingIntegral) and fast.observer is not None:
-        fast.observer.zmp_model = ref.observer.zmp_model = encoder_noise == 4e-5
+        fast.observer.zmp_model = ref.observer.zmp_model = encoder_noise == 5e-6
     calls = []
     real = kernels.damping_update if isinstance(fast, VelocityDampingIntegral) else kernels.paper_pd_update
 

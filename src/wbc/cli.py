@@ -63,10 +63,25 @@ def _scenario_from_args(args: argparse.Namespace):  # -> Scenario
     faults = [parse_fault(text) for text in (getattr(args, "fault", None) or [])]
     return Scenario(
         kind=args.scenario, duration=args.duration, zmp=zmp, push=push,
+        zmp_gains=_zmp_gains(getattr(args, "zmp_gain", None) or []),
         amplitude=args.amplitude, frequency=args.frequency, robot=args.robot,
         force_noise=args.force_noise, encoder_noise=args.encoder_noise, seed=args.seed,
         faults=faults, weight_shift=args.weight_shift, weight_shift_at=args.weight_shift_at,
     ).validate()
+
+
+def _zmp_gains(items: list[str]) -> dict[str, float]:
+    """``["ki=5", "kd=0.1"]`` → ``{"ki": 5.0, "kd": 0.1}`` (names are checked by the regulator)."""
+    gains: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            if not sep or not name.strip():
+                raise ValueError
+            gains[name.strip()] = float(value)
+        except ValueError:
+            raise UserError(f"--zmp-gain wants NAME=VALUE with a number, got {item!r}") from None
+    return gains
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -327,6 +342,9 @@ def _scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--zmp", choices=REGULATORS, default="damping",
                    help="ZMP regulator: off, paper (the PD of eq. 13), damping (default)")
     p.add_argument("--no-zmp", action="store_true", help="same as --zmp off")
+    p.add_argument("--zmp-gain", action="append", metavar="NAME=VALUE", default=[],
+                   help="a gain of the ZMP regulator (repeatable), e.g. --zmp-gain ki=5 "
+                        "--zmp-gain kd=0.1 --zmp-gain ell_max=0.015 (the sustained-push set)")
     p.add_argument("--push-force", type=float, default=0.0, help="push force [N] (0: no push)")
     p.add_argument("--push-direction", type=float, default=0.0,
                    help="push direction [deg], 0 = forward, 90 = to the left")

@@ -20,6 +20,7 @@ the reference sole frame.
 
 from __future__ import annotations
 
+import inspect
 from abc import ABC, abstractmethod
 
 import numpy as np
@@ -213,7 +214,10 @@ class VelocityDampingIntegral(ZmpRegulator):
     defaults (damping only).
 
     Encoder noise: differentiating the encoder CoM at 20 Hz turns 0.5 mrad of encoder noise into
-    ≈ 15 mm of injection noise. The regulator estimates that noise online (``_NoiseMeter``)
+    ≈ 15 mm of injection noise, and even HOAP-3's encoder quantisation (1/209°, ≈ 2.4e-5 rad
+    white: ≈ 7.5e-6 m of encoder-CoM noise) shook the standing robot to 18 mm of ZMP RMS, so
+    the band sits below that (3e-6 to 7e-6 m) and above what motion reads as (≈ 3e-7 m at
+    1 m/s²). The regulator estimates that noise online (``_NoiseMeter``)
     and, as it rises through ``noise_band`` [m] (std of the encoder CoM), blends the velocity
     over to ``ComVelocityObserver(observer_hz)`` and the gains kv, ki, kd to ``kv_noisy``,
     ``ki_noisy``, ``kd_noisy`` (the integral and the ZMP-rate term destabilise the loop with the
@@ -249,7 +253,7 @@ class VelocityDampingIntegral(ZmpRegulator):
         kv_noisy: float = 0.4,
         ki_noisy: float = 0.0,
         kd_noisy: float = 0.0,
-        noise_band: tuple[float, float] = (2e-5, 6e-5),
+        noise_band: tuple[float, float] = (3e-6, 7e-6),
         dt: float = 0.001,
     ):
         super().__init__(dt)
@@ -370,7 +374,7 @@ class _NoiseMeter:
     elements for the state (the last two samples, the variance).
     """
 
-    def __init__(self, dt: float, tau: float = 0.2, clip: float = 3e-4,
+    def __init__(self, dt: float, tau: float = 0.2, clip: float = 6e-5,
                  buffer: np.ndarray | None = None):
         self._b = -np.expm1(-dt / tau)
         self._clip2 = clip * clip
@@ -400,8 +404,13 @@ def make_regulator(mode: str, dt: float = 0.001, **gains: float) -> ZmpRegulator
     """A regulator by name: ``"off"`` (None), ``"paper"`` (PaperPD), ``"damping"``."""
     if mode == "off":
         return None
-    if mode == "paper":
-        return PaperPD(dt=dt, **gains)
-    if mode == "damping":
-        return VelocityDampingIntegral(dt=dt, **gains)
+    kinds = {"paper": PaperPD, "damping": VelocityDampingIntegral}
+    if mode in kinds:
+        kind = kinds[mode]
+        names = [p for p in inspect.signature(kind).parameters if p != "dt"]
+        unknown = sorted(set(gains) - set(names))
+        if unknown:
+            raise InvalidGain(f"unknown gain(s) {', '.join(unknown)} for the {mode!r} ZMP "
+                              f"regulator; its gains: {', '.join(names)}")
+        return kind(dt=dt, **gains)
     raise InvalidGain(f"unknown ZMP regulator {mode!r}; choose one of {', '.join(REGULATORS)}")
