@@ -251,8 +251,10 @@ def test_make_regulator_by_name():
 def test_make_regulator_unknown_name_lists_the_choices():
     with pytest.raises(InvalidGain, match="off, paper, damping"):
         make_regulator("pid")
-    with pytest.raises(TypeError):
+    with pytest.raises(InvalidGain, match=r"unknown gain\(s\) kp for the 'damping'.*kv, ki"):
         make_regulator("damping", kp=1.0)  # a PaperPD gain is not a damping gain
+    with pytest.raises(InvalidGain, match=r"unknown gain\(s\) kv for the 'paper'.*kp, kd"):
+        make_regulator("paper", kv=1.0)
 
 
 # ----- encoder noise: the CoM velocity observer and the noise switch ---------------------
