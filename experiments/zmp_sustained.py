@@ -35,7 +35,7 @@ from _common import (
 
 
 def evaluate(gains: dict, short: bool, noise: bool, lo: float, hi: float,
-             mode: str = "damping") -> dict:
+             mode: str = "damping", sideways: bool = False, sustained_on: bool = True) -> dict:
     timer = Timer()
     kw = dict(zmp_gains=gains, **(NOISE if noise else {}))
     checks = not noise
@@ -49,13 +49,15 @@ def evaluate(gains: dict, short: bool, noise: bool, lo: float, hi: float,
     def sustained(force: float) -> bool:
         return survives(stand(mode, force, 0.0, 1.5, total=PUSH_AT + 4.0, **kw), checks)
 
-    res["sustained_N"] = bisect(sustained, lo, hi, 0.1, f"{json.dumps(gains)} sustained")
-    if short:
-        for name, d in (("fwd", 0.0), ("bwd", 180.0)):
-            def ok(imp: float, d: float = d) -> bool:
-                return survives(stand(mode, imp / SHORT, d, SHORT, total=PUSH_AT + 3.0, **kw),
-                                checks)
-            res[f"short_{name}_Ns"] = bisect(ok, 1.5, 3.0, 0.05, f"{json.dumps(gains)} {name}")
+    if sustained_on:
+        res["sustained_N"] = bisect(sustained, lo, hi, 0.1, f"{json.dumps(gains)} sustained")
+    pushes = ((("fwd", 0.0, 1.5, 3.0), ("bwd", 180.0, 1.5, 3.0)) if short else ())
+    pushes += ((("left", 90.0, 3.5, 6.0), ("right", -90.0, 3.5, 6.0)) if sideways else ())
+    for name, d, a, b in pushes:
+        def ok(imp: float, d: float = d) -> bool:
+            return survives(stand(mode, imp / SHORT, d, SHORT, total=PUSH_AT + 3.0, **kw),
+                            checks)
+        res[f"short_{name}_Ns"] = bisect(ok, a, b, 0.05, f"{json.dumps(gains)} {name}")
     log(f"{json.dumps(gains)}{' noise' if noise else ''}: {res} ({timer})")
     return res
 
@@ -66,6 +68,7 @@ def main() -> None:
     ap.add_argument("gains", nargs="+", help="zmp_gains as JSON, one per gain set")
     ap.add_argument("--mode", default="damping")
     ap.add_argument("--short", action="store_true", help="also the short pushes fwd/bwd")
+    ap.add_argument("--sideways", action="store_true", help="also the short pushes left/right")
     ap.add_argument("--noise", action="store_true", help="with sensor noise (checks off)")
     ap.add_argument("--lo", type=float, default=5.0)
     ap.add_argument("--hi", type=float, default=11.0)
@@ -77,14 +80,21 @@ def main() -> None:
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         results = list(pool.map(evaluate, sets, [args.short] * len(sets),
                                 [args.noise] * len(sets), [args.lo] * len(sets),
-                                [args.hi] * len(sets), [args.mode] * len(sets)))
+                                [args.hi] * len(sets), [args.mode] * len(sets),
+                                [args.sideways] * len(sets)))
+    report(results, "zmp_sustained" + (f"_{args.label}" if args.label else ""))
+
+
+def report(results: list[dict], name: str) -> None:
+    """The Markdown table on stdout, the JSON in out/experiments/NAME.json."""
     cols = [("recovery_s", 3), ("overshoot_mm", 1), ("rms_mm", 2), ("sustained_N", 2),
-            ("short_fwd_Ns", 2), ("short_bwd_Ns", 2)]
+            ("short_fwd_Ns", 2), ("short_bwd_Ns", 2), ("short_left_Ns", 2),
+            ("short_right_Ns", 2)]
     cols = [c for c in cols if any(c[0] in r for r in results)]
     print(table(["gains"] + [c for c, _ in cols],
                 [[json.dumps(r["gains"]) + (" + noise" if r["noise"] else "")]
                  + [fmt(r.get(c), d) for c, d in cols] for r in results]))
-    save("zmp_sustained" + (f"_{args.label}" if args.label else ""), results)
+    save(name, results)
 
 
 if __name__ == "__main__":

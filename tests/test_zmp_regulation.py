@@ -5,6 +5,7 @@ the CoM-velocity damping plus clamped leaky integral, fed with measurements buil
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import numpy as np
@@ -450,8 +451,10 @@ def _realistic_inputs(seed: int, encoder_noise: float, ticks: int = 3000):
     lambda: VelocityDampingIntegral(ki=5.0, kd=0.1, ell_max=0.015),
     lambda: VelocityDampingIntegral(),
     lambda: VelocityDampingIntegral(kd=-0.05, observer_hz=None),
+    lambda: VelocityDampingIntegral(ki=15.0, kd=0.1, ell_max=0.0175, tau=0.5, axes=(1.0, 0.0),
+                                    gate_level=0.0015, gate_hold=0.05, tau_off=0.1),
     lambda: PaperPD(),
-], ids=["all_terms", "default", "no_observer", "paper"])
+], ids=["all_terms", "default", "no_observer", "gated", "paper"])
 def test_compiled_update_matches_the_numpy_path(make, encoder_noise):
     """One compiled call per tick (after the filters are initialised) gives the NumPy path's
     output, integral and noise weight over 3000 ticks with noise, invalid ticks and a reset."""
@@ -504,3 +507,65 @@ def test_rate_term_switched_on_while_running_matches_the_numpy_path():
         rate = max(rate, float(np.abs(a - plain.update(zmp, com, DT)).max()))
     assert fast._error.initialised and worst <= 1e-10
     assert rate > 1e-4  # the term is on after the switch (0.1 s × the sway's ZMP rate)
+
+
+# ----- the sustained-push gate -------------------------------------------------------------
+class _Zmp:
+    """A ZMP measurement with a given weighted error (what the regulator reads)."""
+
+    def __init__(self, ex: float, ey: float = 0.0):
+        self.error, self.valid = np.array([ex, ey]), True
+
+
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "numpy"])
+def test_gated_integral_opens_beyond_the_level_holds_closed_and_bleeds(compiled):
+    """The integral integrates only while |ε| > gate_level; after ε falls back below it the
+    gate stays closed gate_hold (an opposite error does not integrate) and the integral
+    bleeds off with tau_off; then it opens again."""
+    ki, tau, tau_off, hold = 15.0, 0.5, 0.1, 0.05
+    reg = VelocityDampingIntegral(kv=0.0, ki=ki, tau=tau, ell_max=0.02, gate_level=0.025,
+                                  gate_hold=hold, tau_off=tau_off, dt=DT)
+    com = np.zeros(3)
+
+    def run(zmp, ticks):
+        with kernels.disabled() if not compiled else contextlib.nullcontext():
+            return np.array([reg.update(zmp, com, DT)[0] for _ in range(ticks)])
+
+    np.testing.assert_array_equal(run(_Zmp(-0.02), 200), 0.0)  # sway below the level
+    ell = run(_Zmp(-0.03), 20)  # beyond: ℓ_k = (1 − dt/τ) ℓ_{k−1} + ki dt ε
+    expect = [0.0]
+    for _ in range(20):
+        expect.append(expect[-1] - expect[-1] * (DT / tau) + (ki * DT) * -0.03)
+    np.testing.assert_allclose(ell, expect[1:], rtol=1e-12)
+    start = ell[-1]
+    n = int(hold / DT) - 1
+    # back below the level for a tick, then the swing back within the hold: bleeds only
+    back = np.concatenate([run(_Zmp(0.0), 1), run(_Zmp(0.03), n)])
+    np.testing.assert_allclose(back, start * (1.0 - DT / tau_off) ** np.arange(1, n + 2),
+                               rtol=1e-9)
+    assert back[-1] < 0.0
+    later = run(_Zmp(0.03), 3)  # open again after the hold
+    assert later[2] == pytest.approx(later[1] - later[1] * DT / tau + ki * DT * 0.03, rel=1e-12)
+
+
+def test_axes_scale_the_integral_and_rate_terms_per_axis():
+    """axes=(1, 0): ki and kd act on x only; the default (1, 1) and no gate is the
+    regulator as before, to the bit."""
+    both = VelocityDampingIntegral(kv=0.0, ki=5.0, kd=0.1)
+    plain = VelocityDampingIntegral(kv=0.0, ki=5.0, kd=0.1, axes=(1.0, 1.0), gate_level=0.0)
+    x_only = VelocityDampingIntegral(kv=0.0, ki=5.0, kd=0.1, axes=(1.0, 0.0))
+    com = np.zeros(3)
+    for k in range(300):
+        z = _Zmp(-0.01 * math.sin(0.01 * k), 0.008 * math.cos(0.02 * k))
+        a, b, c = (r.update(z, com, DT).copy() for r in (both, plain, x_only))
+        np.testing.assert_array_equal(a, b)
+        assert c[0] == a[0] and c[1] == 0.0
+    assert abs(a[1]) > 1e-4 and x_only.integral[1] == 0.0
+
+
+@pytest.mark.parametrize("kwargs", [{"axes": (1.0, -1.0)}, {"axes": (float("nan"), 1.0)},
+                                    {"gate_level": -0.01}, {"gate_hold": float("inf")},
+                                    {"tau_off": 0.0}])
+def test_gate_bad_settings_raise(kwargs):
+    with pytest.raises(InvalidGain):
+        VelocityDampingIntegral(**kwargs)

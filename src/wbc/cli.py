@@ -71,17 +71,20 @@ def _scenario_from_args(args: argparse.Namespace):  # -> Scenario
     ).validate()
 
 
-def _zmp_gains(items: list[str]) -> dict[str, float]:
-    """``["ki=5", "kd=0.1"]`` → ``{"ki": 5.0, "kd": 0.1}`` (names are checked by the regulator)."""
-    gains: dict[str, float] = {}
+def _zmp_gains(items: list[str]) -> dict[str, float | tuple[float, ...]]:
+    """``["ki=5", "axes=1,0"]`` → ``{"ki": 5.0, "axes": (1.0, 0.0)}`` (a comma makes a tuple;
+    the names and values are checked by the regulator)."""
+    gains: dict[str, float | tuple[float, ...]] = {}
     for item in items:
         name, sep, value = item.partition("=")
         try:
             if not sep or not name.strip():
                 raise ValueError
-            gains[name.strip()] = float(value)
+            numbers = tuple(float(v) for v in value.split(","))
+            gains[name.strip()] = numbers if "," in value else numbers[0]
         except ValueError:
-            raise UserError(f"--zmp-gain wants NAME=VALUE with a number, got {item!r}") from None
+            raise UserError(f"--zmp-gain wants NAME=VALUE with a number (or numbers separated "
+                            f"by commas), got {item!r}") from None
     return gains
 
 
@@ -344,8 +347,8 @@ def _scenario_arguments(p: argparse.ArgumentParser) -> None:
                    help="ZMP regulator: off, paper (the PD of eq. 13), damping (default)")
     p.add_argument("--no-zmp", action="store_true", help="same as --zmp off")
     p.add_argument("--zmp-gain", action="append", metavar="NAME=VALUE", default=[],
-                   help="a gain of the ZMP regulator (repeatable), e.g. --zmp-gain ki=5 "
-                        "--zmp-gain kd=0.1 --zmp-gain ell_max=0.015 (the sustained-push set)")
+                   help="a gain of the ZMP regulator (repeatable; a pair as x,y), e.g. "
+                        "--zmp-gain ki=5 --zmp-gain kd=0.1 --zmp-gain axes=1,0")
     p.add_argument("--push-force", type=float, default=0.0, help="push force [N] (0: no push)")
     p.add_argument("--push-direction", type=float, default=0.0,
                    help="push direction [deg], 0 = forward, 90 = to the left")

@@ -941,11 +941,13 @@ def damping_update(com, error, valid, dt, has_observer, observer_model, p, s):
     """``VelocityDampingIntegral.update`` once its filters are initialised, in one call.
 
     p = [kv, ki, tau, ell_max, kv_noisy, noise_lo, noise_hi, kd, α_v, 1/dt, meter_b, clip²,
-    l1, l2, l3, α_ε, α_ε̇, 1/dt, ki_noisy, kd_noisy, rate term on]; s = [output, integral (2 each) | CoM
+    l1, l2, l3, α_ε, α_ε̇, 1/dt, ki_noisy, kd_noisy, rate term on, axes (2), gate_level,
+    gate_hold, tau_off, gate on]; s = [output, integral (2 each) | CoM
     derivative y, tmp, prev, d (4 × 2) | noise meter: last two samples (4), variance |
     observer position, velocity, bias (3 × 2) | blend (2) | noise weight | ε low-pass y, tmp
-    (2 × 2) | ε derivative y, tmp, prev, d (4 × 2)]. The arithmetic is the NumPy path's, in its
-    order (the two agree to the last bit).
+    (2 × 2) | ε derivative y, tmp, prev, d (4 × 2) | gate: beyond last tick, hold left,
+    scratch (3 × 2)]. The arithmetic is the NumPy path's, in its order (the two agree to the
+    last bit).
     """
     lowpass_derivative(com[:2], s[4:6], s[6:8], s[8:10], s[10:12], p[8], p[9])
     velocity = s[10:12]
@@ -990,7 +992,34 @@ def damping_update(com, error, valid, dt, has_observer, observer_model, p, s):
             kv = (1.0 - w) * kv + w * p[4]
             ki = (1.0 - w) * ki + w * p[18]
             kd = (1.0 - w) * kd + w * p[19]
-    damping_integral(velocity, s[2:4], error, valid, dt, p[2], ki, kv, p[3], s[0:2])
+    if p[26] != 0.0:  # the sustained-push gate (VelocityDampingIntegral._gated_integral)
+        for i in range(2):
+            beyond = valid and abs(error[i]) > p[23]
+            if s[38 + i] != 0.0 and not beyond:
+                s[40 + i] = p[24]
+            else:
+                t = s[40 + i] - dt
+                if t < 0.0:
+                    t = 0.0
+                s[40 + i] = t
+            s[38 + i] = 1.0 if beyond else 0.0
+            v = s[2 + i]
+            if beyond and s[40 + i] <= 0.0:
+                v -= v * (dt / p[2])
+                v += (ki * dt) * (p[21 + i] * error[i])
+            else:
+                v -= v * (dt / p[25])
+            if v < -p[3]:
+                v = -p[3]
+            elif v > p[3]:
+                v = p[3]
+            s[2 + i] = v
+            s[i] = -kv * velocity[i]
+            s[i] += v
+    else:
+        for i in range(2):
+            s[42 + i] = p[21 + i] * error[i]
+        damping_integral(velocity, s[2:4], s[42:44], valid, dt, p[2], ki, kv, p[3], s[0:2])
     if p[20] != 0.0:
         for i in range(2):
             t = error[i] - s[26 + i]
@@ -999,7 +1028,7 @@ def damping_update(com, error, valid, dt, has_observer, observer_model, p, s):
             s[26 + i] += t
         lowpass_derivative(s[26:28], s[30:32], s[32:34], s[34:36], s[36:38], p[16], p[17])
         for i in range(2):
-            s[i] += kd * s[36 + i]
+            s[i] += (kd * p[21 + i]) * s[36 + i]
 
 
 # ----- the tick (controller, range check) -------------------------------------------------------

@@ -193,8 +193,8 @@ class ComVelocityObserver:
 
 
 #: layout of ``VelocityDampingIntegral._state`` (see ``kernels.damping_update``)
-_S_OUT, _S_INT, _S_VEL, _S_METER, _S_OBS, _S_BLEND, _S_W, _S_ERR, _S_DER, _S_SIZE = (
-    0, 2, 4, 12, 17, 23, 25, 26, 30, 38)
+_S_OUT, _S_INT, _S_VEL, _S_METER, _S_OBS, _S_BLEND, _S_W, _S_ERR, _S_DER, _S_GATE, _S_SIZE = (
+    0, 2, 4, 12, 17, 23, 25, 26, 30, 38, 44)
 
 
 class VelocityDampingIntegral(ZmpRegulator):
@@ -212,6 +212,18 @@ class VelocityDampingIntegral(ZmpRegulator):
     onset: ``ki=5, kd=0.1, ell_max=0.015`` holds 8.3 N instead of 7.2 N, but the lean built
     during a short push makes the ZMP swing back 30 mm and costs sideways pushes, hence the
     defaults (damping only).
+
+    Sustained-push gate (off by default): ``axes`` (x, y) ≥ 0 scales ki and kd per axis (the
+    y integral costs sideways pushes, so ``(1, 0)`` keeps them on x only). With
+    ``gate_level`` [m] > 0 the integral integrates only while ``|ε|`` on that axis is beyond
+    it (a push, not the stance's sway); when ``|ε|`` falls back below it the integral is
+    held closed for ``gate_hold`` [s] (the swing back after a short push must not build the
+    opposite lean), and while closed it bleeds off with ``tau_off`` [s] instead of tau.
+    ``ki=15, kd=0.1, ell_max=0.0175, tau=0.5, axes=(1, 0), gate_level=0.025, gate_hold=0.5,
+    tau_off=0.1`` held 8.36 N with a 0.30 s recovery and the default's short pushes
+    (docs/experiments.md, "Sustained-push gate"), but its neighbours (gate level ± 6 %, ki
+    ± 13 %) lose up to 0.3 N·s of backward push, so it is opt-in; the gate costs nothing
+    while it is off (``gate_level = gate_hold = 0``, ``axes = (1, 1)``: bit-identical).
 
     Encoder noise: differentiating the encoder CoM at 20 Hz turns 0.5 mrad of encoder noise into
     ≈ 15 mm of injection noise, and even HOAP-3's encoder quantisation (1/209°, ≈ 2.4e-5 rad
@@ -254,10 +266,14 @@ class VelocityDampingIntegral(ZmpRegulator):
         ki_noisy: float = 0.0,
         kd_noisy: float = 0.0,
         noise_band: tuple[float, float] = (3e-6, 7e-6),
+        axes: tuple[float, float] = (1.0, 1.0),
+        gate_level: float = 0.0,
+        gate_hold: float = 0.0,
+        tau_off: float = 0.1,
         dt: float = 0.001,
     ):
         super().__init__(dt)
-        self._params = np.zeros(21)
+        self._params = np.zeros(27)
         self._state = np.zeros(_S_SIZE)
         self._ticks = 0
         s = self._state
@@ -267,6 +283,8 @@ class VelocityDampingIntegral(ZmpRegulator):
         self.kv, self.ki, self.tau, self.ell_max, self.kd = kv, ki, tau, ell_max, kd
         self.kv_noisy, self.ki_noisy, self.kd_noisy = kv_noisy, ki_noisy, kd_noisy
         self.noise_band = noise_band
+        self.axes = axes
+        self.gate_level, self.gate_hold, self.tau_off = gate_level, gate_hold, tau_off
         self._velocity = FilteredDerivative(velocity_cutoff_hz, self.dt, 2,
                                             buffer=s[_S_VEL:_S_METER])
         self._error = LowPass(error_cutoff_hz, self.dt, 2, buffer=s[_S_ERR:_S_DER])
@@ -292,6 +310,46 @@ class VelocityDampingIntegral(ZmpRegulator):
         self._params[2] = real(value, "damping ZMP regulator tau [s]", InvalidGain, minimum=0.0, strict=True)
 
     @property
+    def axes(self) -> tuple[float, float]:
+        """Per-axis factors (x, y) of ki and kd (≥ 0)."""
+        return float(self._params[21]), float(self._params[22])
+
+    @axes.setter
+    def axes(self, axes: tuple[float, float]) -> None:
+        x, y = (real(v, "damping ZMP regulator axes", InvalidGain, minimum=0.0) for v in axes)
+        self._params[21:23] = x, y
+
+    @property
+    def gate_level(self) -> float:
+        """|ε_ZMP| [m] beyond which the gated integral integrates (0 with gate_hold 0: no gate)."""
+        return float(self._params[23])
+
+    @gate_level.setter
+    def gate_level(self, value: float) -> None:
+        self._params[23] = real(value, "damping ZMP regulator gate_level [m]", InvalidGain, minimum=0.0)
+        self._params[26] = float(self._params[23] > 0.0 or self._params[24] > 0.0)
+
+    @property
+    def gate_hold(self) -> float:
+        """Time [s] the gate stays closed after |ε_ZMP| fell back below gate_level."""
+        return float(self._params[24])
+
+    @gate_hold.setter
+    def gate_hold(self, value: float) -> None:
+        self._params[24] = real(value, "damping ZMP regulator gate_hold [s]", InvalidGain, minimum=0.0)
+        self._params[26] = float(self._params[23] > 0.0 or self._params[24] > 0.0)
+
+    @property
+    def tau_off(self) -> float:
+        """Time constant [s] (> 0) of the integral's leak while the gate is closed."""
+        return float(self._params[25])
+
+    @tau_off.setter
+    def tau_off(self, value: float) -> None:
+        self._params[25] = real(value, "damping ZMP regulator tau_off [s]", InvalidGain, minimum=0.0,
+                                strict=True)
+
+    @property
     def noise_band(self) -> tuple[float, float]:
         """Encoder-CoM noise std [m] over which the blend to the observer happens."""
         return float(self._params[5]), float(self._params[6])
@@ -314,6 +372,7 @@ class VelocityDampingIntegral(ZmpRegulator):
         self._error.reset()
         self._derivative.reset()
         self._state[_S_W] = 0.0
+        self._state[_S_GATE:_S_SIZE] = 0.0
         if self.observer is not None:
             self.observer.reset()
         self.integral[:] = 0.0
@@ -343,17 +402,40 @@ class VelocityDampingIntegral(ZmpRegulator):
                 kv = (1.0 - w) * kv + w * self.kv_noisy
                 ki = (1.0 - w) * ki + w * self.ki_noisy
                 kd = (1.0 - w) * kd + w * self.kd_noisy
-        decay = self.integral * (dt / self.tau)
-        self.integral -= decay
-        if valid:
-            self.integral += (ki * dt) * error
-        np.clip(self.integral, -self.ell_max, self.ell_max, out=self.integral)
+        axes = self._params[21:23]
+        if self._params[26]:
+            self._gated_integral(error, valid, dt, ki)
+        else:
+            decay = self.integral * (dt / self.tau)
+            self.integral -= decay
+            if valid:
+                self.integral += (ki * dt) * (axes * error)
+            np.clip(self.integral, -self.ell_max, self.ell_max, out=self.integral)
         np.multiply(-kv, velocity, out=self.output)
         self.output += self.integral
         if self._params[20]:  # the ZMP-rate filters run only while kd or kd_noisy is set
             rate = self._derivative.update(self._error.update(error))
-            self.output += kd * rate
+            self.output += (kd * axes) * rate
         return self.output
+
+    def _gated_integral(self, error: np.ndarray, valid: bool, dt: float, ki: float) -> None:
+        """The integral behind the sustained-push gate (state: beyond the level last tick,
+        hold time left; per axis), in the compiled kernel's scalar order."""
+        p, g, ell = self._params, self._state[_S_GATE:_S_SIZE], self.integral
+        for i in range(2):
+            beyond = valid and abs(float(error[i])) > p[23]
+            if g[i] != 0.0 and not beyond:
+                g[2 + i] = p[24]
+            else:
+                g[2 + i] = max(g[2 + i] - dt, 0.0)
+            g[i] = 1.0 if beyond else 0.0
+            v = float(ell[i])
+            if beyond and g[2 + i] <= 0.0:
+                v -= v * (dt / p[2])
+                v += (ki * dt) * (p[21 + i] * float(error[i]))
+            else:
+                v -= v * (dt / p[25])
+            ell[i] = min(max(v, -p[3]), p[3])
 
     def _noise_weight(self, com: np.ndarray) -> float:
         lo, hi = self.noise_band

@@ -67,7 +67,7 @@ class Scenario:
     encoder_noise: float = 0.0
     seed: int = 0
     log_rate: float = 200.0
-    zmp_gains: dict[str, float] = field(default_factory=dict)
+    zmp_gains: dict[str, float | tuple[float, ...]] = field(default_factory=dict)
     controller: dict[str, Any] = field(default_factory=dict)
     faults: list[Fault] = field(default_factory=list)
     weight_shift: float = 0.0
