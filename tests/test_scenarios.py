@@ -24,6 +24,7 @@ def pushed(tmp_path_factory):
 def test_stand_survives_a_forward_push_and_the_zmp_returns(pushed):
     summary, _ = pushed
     assert not summary["fell"] and summary["survived"] and summary["safe_state"] is None
+    assert summary["warmup_s"] > 0.0 and 0.0 < summary["real_time_factor"] < 1e4
     assert summary["nan_commands"] == 0
     assert summary["limit_violations"] == 0
     # the push moves the ZMP well away from the sole centre, then it comes back within 1 s

@@ -233,6 +233,9 @@ def format_summary(summary: dict, out) -> str:
         f"{summary['real_time_factor']:.1f}x real time; {summary['nan_commands']} NaN commands, "
         f"{summary['limit_violations']} limit violations"
     )
+    if summary.get("warmup_s", 0.0) > 1.0:
+        lines.append(f"  the first ticks took {summary['warmup_s']:.1f} s: numba compiled the "
+                     "kernels (cached for the next runs; not in the real-time factor)")
     faults = summary.get("faults") or []
     if faults:
         lines.append(f"  {len(faults)} fault(s) detected:")

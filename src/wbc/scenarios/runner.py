@@ -132,6 +132,7 @@ def run_scenario(
     perf_ns = time.perf_counter_ns
     hypot, sqrt = math.hypot, math.sqrt
     wall0 = time.perf_counter()
+    warmup_s = 0.0
     k = 0
     done = 0
     t = 0.0
@@ -205,6 +206,9 @@ def run_scenario(
             row[c_overrun] = float(supervisor.last_tick_s > supervisor.watchdog.budget)
         k += 1
         done = k
+        if k == _WARMUP_TICKS:  # the first ticks compile the kernels (numba caches them)
+            warmup_s = time.perf_counter() - wall0
+            wall0 = time.perf_counter()
         if k % _PROGRESS_EVERY == 0:
             bar.update(min(round((t + dt) / dt), ticks))
         if sim.fell():
@@ -222,7 +226,7 @@ def run_scenario(
     if recorder is not None:
         recorder.close()
     summary = _summary(
-        scenario, done, dt, wall, times[:done], tick_us[:done], zmp_err[:done], com_err[:done],
+        scenario, done, dt, wall, warmup_s, times[:done], tick_us[:done], zmp_err[:done], com_err[:done],
         feet_pos[:done], feet_ori[:done], nan_commands, limit_violations, fall_time,
         sim.clipped_commands, log,
     )
@@ -267,6 +271,10 @@ class _WeightShift:
 #: after the supervisor enters its safe state, the run goes on this long [s] and stops
 SAFE_STATE_WATCH = 1.0
 
+_WARMUP_TICKS = 10
+"""Ticks left out of the real-time factor: the first ones compile numba's kernels on a fresh
+install (≈ 10 s, then cached on disk), which says nothing about the loop's speed."""
+
 
 def _load(f: Any) -> float:
     if f is None:
@@ -304,7 +312,8 @@ def _max(x: np.ndarray) -> float:
 
 
 def _summary(
-    sc: Scenario, ticks: int, dt: float, wall: float, t: np.ndarray, tick_us: np.ndarray,
+    sc: Scenario, ticks: int, dt: float, wall: float, warmup_s: float, t: np.ndarray,
+    tick_us: np.ndarray,
     zmp_err: np.ndarray,
     com_err: np.ndarray, feet_pos: np.ndarray, feet_ori: np.ndarray, nan_commands: int,
     limit_violations: int, fall_time: float | None, clipped: int, log: RunLog,
@@ -321,7 +330,11 @@ def _summary(
         "clipped_commands": clipped,
         "tick_us_median": float(np.median(tick_us)),
         "tick_us_p99": float(np.percentile(tick_us, 99)),
-        "real_time_factor": (float(t[-1] + dt) if t.size else 0.0) / max(wall, 1e-9),
+        # after the first _WARMUP_TICKS ticks (on a fresh install they compile the kernels:
+        # ``warmup_s``), over the simulated time that follows them
+        "real_time_factor": (float(t[-1] + dt - _WARMUP_TICKS * dt)
+                             if t.size > _WARMUP_TICKS else 0.0) / max(wall, 1e-9),
+        "warmup_s": warmup_s,
         "com_err_rms_m": _rms(com_err),
         "com_err_max_m": _max(com_err),
         "feet_pos_err_max_m": _max(feet_pos),
