@@ -56,14 +56,24 @@ class _Gain:
     """A gain stored in its regulator's parameter array (what the compiled update reads),
     validated on every assignment."""
 
-    def __init__(self, index: int, what: str, minimum: float | None = None):
-        self.index, self.what, self.minimum = index, what, minimum
+    def __init__(self, index: int, what: str, minimum: float | None = None, strict: bool = False):
+        self.index, self.what, self.minimum, self.strict = index, what, minimum, strict
 
     def __get__(self, obj, objtype=None):
         return self if obj is None else float(obj._params[self.index])
 
     def __set__(self, obj, value) -> None:
-        obj._params[self.index] = real(value, f"{obj._what} {self.what}", InvalidGain, minimum=self.minimum)
+        obj._params[self.index] = real(value, f"{obj._what} {self.what}", InvalidGain,
+                                       minimum=self.minimum, strict=self.strict)
+
+
+class _GateGain(_Gain):
+    """gate_level or gate_hold of ``VelocityDampingIntegral``: also switches the sustained-push
+    gate on (``_params[26]``) when either is non-zero."""
+
+    def __set__(self, obj, value) -> None:
+        super().__set__(obj, value)
+        obj._params[26] = float(obj._params[23] > 0.0 or obj._params[24] > 0.0)
 
 
 class _RateGain(_Gain):
@@ -245,11 +255,15 @@ class VelocityDampingIntegral(ZmpRegulator):
     _what = "damping ZMP regulator"
     kv = _Gain(0, "kv [s]", 0.0)
     ki = _Gain(1, "ki [1/s]", 0.0)
+    tau = _Gain(2, "tau [s]", 0.0, strict=True)
     ell_max = _Gain(3, "ell_max [m]", 0.0)
     kv_noisy = _Gain(4, "kv_noisy [s]", 0.0)
     kd = _RateGain(7, "kd [s]")
     ki_noisy = _Gain(18, "ki_noisy [1/s]", 0.0)
     kd_noisy = _RateGain(19, "kd_noisy [s]")
+    gate_level = _GateGain(23, "gate_level [m]", 0.0)  # |ε_ZMP| beyond which the gate opens
+    gate_hold = _GateGain(24, "gate_hold [s]", 0.0)  # closed that long after it fell below
+    tau_off = _Gain(25, "tau_off [s]", 0.0, strict=True)  # the integral's leak while closed
 
     def __init__(
         self,
@@ -301,15 +315,6 @@ class VelocityDampingIntegral(ZmpRegulator):
         self._ticks = 0
 
     @property
-    def tau(self) -> float:
-        """Time constant of the integral's leak [s] (> 0)."""
-        return float(self._params[2])
-
-    @tau.setter
-    def tau(self, value: float) -> None:
-        self._params[2] = real(value, "damping ZMP regulator tau [s]", InvalidGain, minimum=0.0, strict=True)
-
-    @property
     def axes(self) -> tuple[float, float]:
         """Per-axis factors (x, y) of ki and kd (≥ 0)."""
         return float(self._params[21]), float(self._params[22])
@@ -318,36 +323,6 @@ class VelocityDampingIntegral(ZmpRegulator):
     def axes(self, axes: tuple[float, float]) -> None:
         x, y = (real(v, "damping ZMP regulator axes", InvalidGain, minimum=0.0) for v in axes)
         self._params[21:23] = x, y
-
-    @property
-    def gate_level(self) -> float:
-        """|ε_ZMP| [m] beyond which the gated integral integrates (0 with gate_hold 0: no gate)."""
-        return float(self._params[23])
-
-    @gate_level.setter
-    def gate_level(self, value: float) -> None:
-        self._params[23] = real(value, "damping ZMP regulator gate_level [m]", InvalidGain, minimum=0.0)
-        self._params[26] = float(self._params[23] > 0.0 or self._params[24] > 0.0)
-
-    @property
-    def gate_hold(self) -> float:
-        """Time [s] the gate stays closed after |ε_ZMP| fell back below gate_level."""
-        return float(self._params[24])
-
-    @gate_hold.setter
-    def gate_hold(self, value: float) -> None:
-        self._params[24] = real(value, "damping ZMP regulator gate_hold [s]", InvalidGain, minimum=0.0)
-        self._params[26] = float(self._params[23] > 0.0 or self._params[24] > 0.0)
-
-    @property
-    def tau_off(self) -> float:
-        """Time constant [s] (> 0) of the integral's leak while the gate is closed."""
-        return float(self._params[25])
-
-    @tau_off.setter
-    def tau_off(self, value: float) -> None:
-        self._params[25] = real(value, "damping ZMP regulator tau_off [s]", InvalidGain, minimum=0.0,
-                                strict=True)
 
     @property
     def noise_band(self) -> tuple[float, float]:
