@@ -47,10 +47,12 @@ def test_run_knocked_over_exits_1(tmp_path, capsys):
 
 def test_zmp_gains_from_the_command_line(tmp_path, capsys):
     code = main(["run", "stand", "--duration", "0.3", "--zmp-gain", "ki=5", "--zmp-gain",
-                 "kd=0.1", "--zmp-gain", "axes=1,0", "--out", str(tmp_path), "--quiet"])
+                 "kv=0.5,0.2", "--zmp-gain", "velocity_cutoff_hz=8", "--out", str(tmp_path),
+                 "--quiet"])
     assert code == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["settings"]["zmp_gains"] == {"ki": 5.0, "kd": 0.1, "axes": [1.0, 0.0]}
+    assert summary["settings"]["zmp_gains"] == {"ki": 5.0, "kv": [0.5, 0.2],
+                                                "velocity_cutoff_hz": 8.0}
     for bad, what in ((["--zmp-gain", "foo=1"], "unknown gain(s) foo"),
                       (["--zmp-gain", "ki"], "NAME=VALUE"),
                       (["--zmp-gain", "ki=-1"], "ki [1/s] must be a finite number >= 0")):

@@ -19,9 +19,9 @@ from wbc import kernels
 from wbc.controller import (
     STAGES,
     ConstantReference,
+    DelayRobustDamping,
     PaperPD,
     SquatReference,
-    VelocityDampingIntegral,
     WholeBodyController,
     paper_stack,
 )
@@ -92,7 +92,7 @@ def test_paper_stack_is_feet_com_joint_limits(robot):
     assert "waist_pitch" in ctrl.task("upper_body").joints
     assert not any("knee" in j for j in ctrl.task("upper_body").joints)
     assert isinstance(ctrl.tasks[0], RelativeFootPoseTask)
-    assert isinstance(ctrl.task("com").regulator, VelocityDampingIntegral)
+    assert isinstance(ctrl.task("com").regulator, DelayRobustDamping)
     assert isinstance(paper_stack(robot, zmp="paper").task("com").regulator, PaperPD)
     assert paper_stack(robot, zmp="off").task("com").regulator is None
     assert ctrl.task("joint_limits").beta == 1e-3
@@ -568,15 +568,12 @@ def test_zmp_integral_moves_the_com_back_under_a_forward_zmp(robot):
 
 
 def test_velocity_damping_needs_a_lagging_plant(robot):
-    """The damping term −kv·LP₂₀(ċ) on a kinematic loop: the CoM reaches its reference within
-    one tick, so the loop gain is ≈ kv·α/dt (α = 0.118 for 20 Hz at 1 kHz). Below 1 it is
-    stable; the default kv = 0.8 s (≈ 94) is not: it needs the servo and body lag of a real
-    robot or a dynamic simulation."""
+    """The damping term −kv·LP₆(ċ) on a kinematic loop: the CoM reaches its reference within
+    one tick, so the loop gain is ≈ kv·α/dt (α = 0.037 for 6 Hz at 1 kHz). Below 1 it is
+    stable; the default kv = 0.6 s on x (≈ 22) is not: it needs the servo and body lag of a
+    real robot or a dynamic simulation (docs/balance.md)."""
     def run(kv):
-        # observer_hz=None: the encoder-noise switch would read the kinematic loop's jumps of
-        # the CoM from one tick to the next as noise and hand the damping to its observer
-        ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": kv, "observer_hz": None},
-                           literal=True)
+        ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": kv}, literal=True)
         q = robot.posture()
         ctrl.reset(q)
         ctrl.task("com").set_target(ctrl.task("com").desired + np.array([0.002, 0.0, 0.0]))
@@ -586,7 +583,7 @@ def test_velocity_damping_needs_a_lagging_plant(robot):
 
     inj, err = run(0.004)  # loop gain ≈ 0.5
     assert inj < 1e-6 and err < 1e-6
-    inj, _ = run(0.8)
+    inj, _ = run(0.6)
     assert inj > 0.01  # a limit cycle held only by the rate limit
 
 

@@ -20,7 +20,7 @@ import pytest
 
 from wbc import kernels
 from wbc.controller import SquatReference, paper_stack
-from wbc.controller.zmp_regulation import VelocityDampingIntegral
+from wbc.controller.zmp_regulation import DelayRobustDamping
 from wbc.exceptions import FrameNotFound, InvalidReference
 from wbc.model import Kinematics
 from wbc.sensing.filters import FilteredDerivative
@@ -265,7 +265,9 @@ def test_zmp_estimator_compiled_matches_python(robot):
 def test_filter_and_regulator_compiled_match_numpy():
     rng = np.random.default_rng(4)
     fd_fast, fd_ref = FilteredDerivative(20.0, 0.001, 2), FilteredDerivative(20.0, 0.001, 2)
-    reg_fast, reg_ref = VelocityDampingIntegral(), VelocityDampingIntegral()
+    reg_fast = DelayRobustDamping(ki=5.0)
+    with kernels.disabled():  # a regulator's backend is chosen when it is built
+        reg_ref = DelayRobustDamping(ki=5.0)
     est = ZmpEstimator(HOAP3_SENSOR_XY, HOAP3_SENSOR_XY)
     for k in range(300):
         x = rng.normal(size=2)

@@ -170,16 +170,20 @@ CASES = [
     ("force_zero@0.5", "force_zero", "left_dropped"),
     ("foot_dead@0.5:side=right", "foot_dead", "right_dropped"),
     ("feet_swapped@0.2", "feet_swapped", "both_dropped"),
-    ("encoder_noise@0.5", "encoder_noise", "gate_on"),  # the default regulator copes with it
+    ("encoder_noise@0.5", "encoder_noise", "gate_off"),
     ("encoder_spike@0.5:joint=r_hip_pitch", "encoder_spike", None),
     ("tick_missed@0.5", "tick_late", None),
     ("tick_late@0.5", "tick_late", None),
     ("tick_jitter@0.5:duration=0.5", "tick_late", None),
-    ("control_delay@0.5", "control_delay", "gate_off"),
+    ("control_delay@0.5", "control_delay", "gate_on"),  # 3 ticks: within the regulator's margin
+    ("control_delay@0.5:value=9", "control_delay", "gate_off"),  # beyond it
 ]
 
 
-@pytest.mark.parametrize(("spec", "kind", "fallback"), CASES, ids=[c[0].split("@")[0] for c in CASES])
+_IDS = [c[0].split("@")[0] + ("_beyond" if "value=9" in c[0] else "") for c in CASES]
+
+
+@pytest.mark.parametrize(("spec", "kind", "fallback"), CASES, ids=_IDS)
 def test_each_fault_is_detected_reported_and_survived(spec, kind, fallback):
     fault = parse_fault(spec)
     swap = fault.kind == "feet_swapped"  # only visible while the weight is off the middle

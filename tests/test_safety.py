@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from wbc import kernels
-from wbc.controller import paper_stack
+from wbc.controller import SquatReference, paper_stack
 from wbc.controller.safety import (
     FallDetector,
     RegulatorGate,
@@ -225,13 +225,11 @@ def test_compiled_encoder_checks_match_numpy_bit_for_bit(robot):
     np.testing.assert_array_equal(checks[0].noise_std, checks[1].noise_std)
 
 
-@pytest.mark.parametrize(("gains", "aware"), [({}, True), ({"observer_hz": None}, False)])
-def test_encoder_noise_fallback_depends_on_the_regulator(robot, gains, aware):
-    """Under encoder noise the default regulator (noise observer) stays on and gets the
-    readings unfiltered; a regulator without observer is faded out and the readings are
-    low-passed (docs/robustness.md, "Encoder noise")."""
-    sup = SafetySupervisor(paper_stack(robot, zmp_gains=gains))
-    assert sup.noise_aware is aware
+@pytest.mark.parametrize("zmp", ["damping", "paper"])
+def test_encoder_noise_fades_the_regulator_out_and_low_passes_the_readings(robot, zmp):
+    """Under encoder noise (2 mrad) every ZMP regulator is faded out (its damping or derivative
+    would differentiate the noise) and the readings are low-passed (docs/robustness.md)."""
+    sup = SafetySupervisor(paper_stack(robot, zmp=zmp))
     rng = np.random.default_rng(2)
     q0 = robot.posture()
     forces = {"left": np.full(4, 10.8), "right": np.full(4, 10.8)}
@@ -241,12 +239,49 @@ def test_encoder_noise_fallback_depends_on_the_regulator(robot, gains, aware):
         q = q0 + rng.normal(0.0, 2e-3, robot.n)
         sup.step(RobotState(0.001 * k, q, np.zeros(robot.n), forces, np.zeros(3), _tilted(0.0)))
     event = next(e for e in sup.faults.events if e.kind == "encoder_noise")
-    assert sup.encoders.filtering  # the noise is detected either way
-    if aware:
-        assert sup.gate.target == 1.0 and sup.gate.scale == 1.0
-        assert np.array_equal(sup.controller.kin.q, q)  # unfiltered
-        assert "unfiltered" in event.fallback
-    else:
-        assert sup.gate.target == 0.0 and sup.gate.scale < 1.0
-        assert not np.allclose(sup.controller.kin.q, q)  # low-passed
-        assert "low-passed" in event.fallback and "faded out" in event.fallback
+    assert sup.encoders.filtering
+    assert sup.gate.target == 0.0 and sup.gate.scale < 1.0
+    assert not np.allclose(sup.controller.kin.q, q)  # low-passed
+    assert "low-passed" in event.fallback and "faded out" in event.fallback
+
+
+def _delayed_run(robot, lag: int, nominal: int, ticks: int = 600) -> SafetySupervisor:
+    """A supervised kinematic loop whose servos hold the command sent ``lag`` ticks ago (its
+    encoders read that command exactly: the noise check, which reads the loop's steps as
+    noise, is set out of the way)."""
+    ctrl = paper_stack(robot)
+    sup = SafetySupervisor(ctrl, nominal_delay=nominal, encoder={"noise_threshold": 1.0})
+    q = robot.posture()
+    forces = {"left": np.full(4, 10.8), "right": np.full(4, 10.8)}
+    sup.reset(RobotState(0.0, q, np.zeros(robot.n), forces, np.zeros(3), _tilted(0.0)), t=0.0)
+    com = ctrl.task("com")  # a moving CoM target: every command differs from the last
+    com.reference = SquatReference(com.desired, 0.005, 1.0, t0=0.0)
+    sent = [sup.q_ref.copy()] * (lag + 1)
+    for k in range(1, ticks):
+        echo = sent[-1 - lag]
+        q_ref = sup.step(RobotState(0.001 * k, q, np.zeros(robot.n), forces, np.zeros(3),
+                                    _tilted(0.0)), echo=echo)
+        sent.append(q_ref.copy())
+        q = echo
+    return sup
+
+
+def test_the_nominal_delay_is_expected_and_a_delay_within_the_margin_keeps_the_regulator(robot):
+    """The plant's nominal delay (2 ticks) is no fault; 3 more ticks are reported but lie within
+    the default regulator's delay margin (6), so it stays on; 8 beyond the nominal fade it out."""
+    nominal = _delayed_run(robot, lag=2, nominal=2)
+    assert not [e for e in nominal.faults.events if e.kind == "control_delay"]
+    assert nominal.gate.target == 1.0
+    within = _delayed_run(robot, lag=5, nominal=2)
+    event = next(e for e in within.faults.events if e.kind == "control_delay")
+    assert "within the ZMP regulator's delay margin" in event.fallback
+    assert within.gate.target == 1.0 and within.gate.scale == 1.0
+    beyond = _delayed_run(robot, lag=10, nominal=2)
+    event = next(e for e in beyond.faults.events if e.kind == "control_delay")
+    assert "faded out" in event.fallback and beyond.gate.target == 0.0
+
+
+def test_nominal_delay_must_be_a_tick_count(robot):
+    for bad in (-1, 1.5, "2"):
+        with pytest.raises(SafetyConfigError, match="nominal_delay"):
+            SafetySupervisor(paper_stack(robot), nominal_delay=bad)

@@ -80,41 +80,37 @@ def test_bad_scenarios_are_refused(field, value, message):
         scenario.validate()
 
 
-def test_the_default_regulator_behaves_with_sensor_noise():
-    """Force noise 0.3 N and encoder noise 0.5 mrad, raw readings to the controller (checks off:
-    the safety supervisor would otherwise filter them): the damping switches to its observer,
-    the ZMP stays within a couple of millimetres and settles after a 1 N s push. With the
-    plain filtered derivative (observer_hz=None) the encoder noise goes into the command."""
-    def run(force, **gains):
-        return run_scenario(
-            Scenario("stand", duration=2.5, push=Push(force, 0.0, 1.0, 0.1), force_noise=0.3,
-                     encoder_noise=0.0005, zmp_gains=gains),
-            None, progress=False, checks=False,
-        )
-
-    pushed = run(10.0)
-    assert not pushed["fell"]
-    assert pushed["zmp_recovery_time_s"] is not None and pushed["zmp_recovery_time_s"] < 1.0
-    quiet = run(0.0)
-    assert quiet["zmp_err_rms_m"] < 0.0025  # ≈ 1.5 mm, start included (0.7 mm: sensor noise)
-    raw = run(0.0, observer_hz=None)
-    assert raw["zmp_err_rms_m"] > 3 * quiet["zmp_err_rms_m"]
+def test_heavy_encoder_noise_fades_the_regulator_and_the_robot_recovers():
+    """Encoder noise 0.5 mrad (20 × HOAP-3's quantisation) and 0.3 N force noise with the
+    supervisor on: it detects the noise, low-passes the readings and fades the damping out (it
+    would differentiate the noise into the command); a 1 N s push is still recovered from."""
+    summary = run_scenario(
+        Scenario("stand", duration=3.0, push=Push(10.0, 0.0, 1.0, 0.1), force_noise=0.3,
+                 encoder_noise=0.0005), None, progress=False,
+    )
+    assert summary["survived"]
+    assert "encoder_noise" in summary["fault_kinds"]
+    assert summary["zmp_recovery_time_s"] is not None and summary["zmp_recovery_time_s"] < 1.5
 
 
 def test_encoder_quantisation_does_not_shake_the_standing_robot():
-    """HOAP-3's encoder quantisation (1/209°, as 2.4e-5 rad white noise) with the supervisor on:
-    the noise meter hands the damping to the observer, so the standing ZMP stays quiet (the
-    20 Hz derivative alone made 17–18 mm of ZMP RMS of it)."""
-    def run(**gains):
+    """HOAP-3's encoder quantisation (1/209°, as 2.4e-5 rad white noise) and 0.3 N force noise,
+    supervisor on: the noise stays below the detection threshold, the default damping stays on
+    and the standing ZMP stays quiet. The previous gains (kv 0.8 s behind a 20 Hz derivative)
+    made 17–18 mm of ZMP RMS of the same noise."""
+    def run(force=0.0, **gains):
         return run_scenario(
             Scenario("stand", duration=2.5, force_noise=0.3, encoder_noise=2.4e-5,
-                     zmp_gains=gains), None, progress=False,
+                     zmp_gains=gains, push=Push(force, 0.0, 1.0, 0.1)), None, progress=False,
         )
 
     quiet = run()
-    assert quiet["survived"] and quiet["zmp_err_rms_m"] < 0.0025  # ≈ 1.7 mm, start included
-    raw = run(observer_hz=None)
-    assert raw["zmp_err_rms_m"] > 5 * quiet["zmp_err_rms_m"]
+    assert quiet["survived"] and "encoder_noise" not in quiet["fault_kinds"]
+    assert quiet["zmp_err_rms_m"] < 0.0025
+    pushed = run(10.0)
+    assert pushed["zmp_recovery_time_s"] is not None and pushed["zmp_recovery_time_s"] < 0.4
+    raw = run(kv=0.8, velocity_cutoff_hz=20.0)
+    assert raw["zmp_err_rms_m"] > 3 * quiet["zmp_err_rms_m"]
 
 
 @pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed")

@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from wbc.controller import VelocityDampingIntegral, WholeBodyController, ZmpRegulator
+from wbc.controller import DelayRobustDamping, WholeBodyController, ZmpRegulator
 from wbc.exceptions import FrameNotFound, InvalidGain, InvalidReference, JointNotFound, TaskDefinitionError
 from wbc.model import Kinematics
 from wbc.sensing import HOAP3_SENSOR_XY, ZmpEstimator
@@ -398,7 +398,7 @@ def test_com_regulator_injects_on_x_and_y_only(robot):
 
 def test_com_with_damping_regulator_injects_its_output(robot):
     kin = kinematics(robot, near_stance(robot, 17))
-    reg = VelocityDampingIntegral(kv=0.8, ki=5.0, dt=DT)
+    reg = DelayRobustDamping(kv=0.8, ki=5.0, dt=DT)
     task = ComTask(regulator=reg)
     task.reset(kin)
     est = ZmpEstimator(HOAP3_SENSOR_XY, HOAP3_SENSOR_XY)

@@ -813,28 +813,6 @@ def lowpass_derivative(x, y, tmp, prev, d, alpha, inv_dt):
         d[i] *= inv_dt
 
 
-@_njit
-def damping_integral(velocity, integral, error, valid, dt, tau, ki, kv, ell_max, output):
-    """The tail of ``VelocityDampingIntegral.update``: the leaky integral
-    ``ℓ −= ℓ dt/τ; ℓ += ki dt ε_ZMP`` (when valid), clamped to ±ℓ_max, and
-    ``output = −kv · velocity + ℓ``."""
-    k = dt / tau
-    kidt = ki * dt
-    lo = -ell_max
-    for i in range(output.shape[0]):
-        v = integral[i]
-        v -= v * k
-        if valid:
-            v += kidt * error[i]
-        if v < lo:  # np.clip (NaN stays NaN)
-            v = lo
-        elif v > ell_max:
-            v = ell_max
-        integral[i] = v
-        output[i] = -kv * velocity[i]
-        output[i] += v
-
-
 # ----- the ZMP estimator -----------------------------------------------------------------------
 
 
@@ -937,98 +915,24 @@ def paper_pd_update(error, p, s):
 
 
 @_njit
-def damping_update(com, error, valid, dt, has_observer, observer_model, p, s):
-    """``VelocityDampingIntegral.update`` once its filters are initialised, in one call.
-
-    p = [kv, ki, tau, ell_max, kv_noisy, noise_lo, noise_hi, kd, α_v, 1/dt, meter_b, clip²,
-    l1, l2, l3, α_ε, α_ε̇, 1/dt, ki_noisy, kd_noisy, rate term on, axes (2), gate_level,
-    gate_hold, tau_off, gate on]; s = [output, integral (2 each) | CoM
-    derivative y, tmp, prev, d (4 × 2) | noise meter: last two samples (4), variance |
-    observer position, velocity, bias (3 × 2) | blend (2) | noise weight | ε low-pass y, tmp
-    (2 × 2) | ε derivative y, tmp, prev, d (4 × 2) | gate: beyond last tick, hold left,
-    scratch (3 × 2)]. The arithmetic is the NumPy path's, in its order (the two agree to the
-    last bit).
-    """
-    lowpass_derivative(com[:2], s[4:6], s[6:8], s[8:10], s[10:12], p[8], p[9])
-    velocity = s[10:12]
-    kv = p[0]
-    ki = p[1]
-    kd = p[7]
-    if has_observer:
-        d2x = com[0] - 2.0 * s[12] + s[14]
-        d2y = com[1] - 2.0 * s[13] + s[15]
-        sq = 0.5 * (d2x * d2x + d2y * d2y)
-        if p[11] < sq:
-            sq = p[11]
-        s[16] += p[10] * (sq / 6.0 - s[16])
-        s[14] = s[12]
-        s[15] = s[13]
-        s[12] = com[0]
-        s[13] = com[1]
-        w = (math.sqrt(s[16]) - p[5]) / (p[6] - p[5])
-        if 0.0 > w:
-            w = 0.0
-        if 1.0 < w:
-            w = 1.0
-        s[25] = w
-        cz = com[2]
-        if 0.05 > cz:
-            cz = 0.05
-        w2 = 9.81 / cz
-        model = observer_model and valid
-        for i in range(2):
-            e = com[i] - s[17 + i]
-            accel = s[21 + i]
-            if model:
-                accel += w2 * (s[17 + i] + error[i])
-            s[17 + i] += dt * (s[19 + i] + p[12] * e)
-            s[19 + i] += dt * (accel + p[13] * e)
-            s[21 + i] += (dt * p[14]) * e
-        if w > 0.0:
-            for i in range(2):
-                s[23 + i] = (1.0 - w) * s[10 + i]
-                s[23 + i] += w * s[19 + i]
-            velocity = s[23:25]
-            kv = (1.0 - w) * kv + w * p[4]
-            ki = (1.0 - w) * ki + w * p[18]
-            kd = (1.0 - w) * kd + w * p[19]
-    if p[26] != 0.0:  # the sustained-push gate (VelocityDampingIntegral._gated_integral)
-        for i in range(2):
-            beyond = valid and abs(error[i]) > p[23]
-            if s[38 + i] != 0.0 and not beyond:
-                s[40 + i] = p[24]
-            else:
-                t = s[40 + i] - dt
-                if t < 0.0:
-                    t = 0.0
-                s[40 + i] = t
-            s[38 + i] = 1.0 if beyond else 0.0
-            v = s[2 + i]
-            if beyond and s[40 + i] <= 0.0:
-                v -= v * (dt / p[2])
-                v += (ki * dt) * (p[21 + i] * error[i])
-            else:
-                v -= v * (dt / p[25])
-            if v < -p[3]:
-                v = -p[3]
-            elif v > p[3]:
-                v = p[3]
-            s[2 + i] = v
-            s[i] = -kv * velocity[i]
-            s[i] += v
-    else:
-        for i in range(2):
-            s[42 + i] = p[21 + i] * error[i]
-        damping_integral(velocity, s[2:4], s[42:44], valid, dt, p[2], ki, kv, p[3], s[0:2])
-    if p[20] != 0.0:
-        for i in range(2):
-            t = error[i] - s[26 + i]
-            t *= p[15]
-            s[28 + i] = t
-            s[26 + i] += t
-        lowpass_derivative(s[26:28], s[30:32], s[32:34], s[34:36], s[36:38], p[16], p[17])
-        for i in range(2):
-            s[i] += (kd * p[21 + i]) * s[36 + i]
+def delay_robust_damping_update(com, error, valid, dt, p, s):
+    """``DelayRobustDamping.update`` after its first sample, in the NumPy path's order.
+    p = [kv (2), α (2), ki (2), ℓ_max (2), dt/τ, 1/dt]; s = [output, ℓ, low-passed CoM,
+    velocity (2 each)]."""
+    for i in range(2):
+        previous = s[4 + i]
+        s[4 + i] = previous + p[2 + i] * (com[i] - previous)
+        s[6 + i] = (s[4 + i] - previous) * p[9]
+        v = s[2 + i]
+        v -= v * p[8]
+        if valid:
+            v += p[4 + i] * error[i] * dt
+        if v < -p[6 + i]:
+            v = -p[6 + i]
+        elif v > p[6 + i]:
+            v = p[6 + i]
+        s[2 + i] = v
+        s[i] = -p[i] * s[6 + i] + v
 
 
 # ----- the tick (controller, range check) -------------------------------------------------------

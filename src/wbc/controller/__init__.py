@@ -5,8 +5,8 @@ from wbc.controller.references import ConstantReference, SquatReference
 from wbc.controller.stack import paper_stack
 from wbc.controller.zmp_regulation import (
     REGULATORS,
+    DelayRobustDamping,
     PaperPD,
-    VelocityDampingIntegral,
     ZmpRegulator,
     make_regulator,
 )
@@ -15,10 +15,10 @@ __all__ = [
     "REGULATORS",
     "STAGES",
     "ConstantReference",
+    "DelayRobustDamping",
     "PaperPD",
     "SquatReference",
     "TickInfo",
-    "VelocityDampingIntegral",
     "WholeBodyController",
     "ZmpRegulator",
     "make_regulator",

@@ -9,13 +9,12 @@ a watchdog.
    command stays rate-limited per tick.
 2. **command latency** (when the robot reads back the reference its servos hold):
    `wbc.sensing.plausibility.LatencyMonitor`, ``control_delay``.
+   The plant's nominal delay (``nominal_delay``, from its profile) is expected; a delay
+   beyond it is reported, and the ZMP regulator is faded out only when the delay also exceeds
+   the regulator's ``delay_margin`` (the delay its gains were designed to stand).
 3. **encoders**: `EncoderPlausibility` (non-finite readings, spikes beyond the joint speed
-   limits, noise). Under encoder noise a regulator that handles it itself (the default
-   damping regulator with its noise observer, `handles_encoder_noise`) stays on and gets the
-   readings unfiltered; any other regulator is faded out and the readings are low-passed
-   (measured: a low-pass in front of the noise observer makes a 23 mm ZMP limit cycle, and
-   fading the observer out costs 1.75 N of sustained push and 0.5–0.7 s of recovery;
-   docs/robustness.md).
+   limits, noise). Under encoder noise the readings are low-passed and the ZMP regulator is
+   faded out (its CoM-velocity damping would differentiate the noise; docs/robustness.md).
 4. **force sensors**: `ForcePlausibility` (invalid, stuck, zero while loaded, dead foot, totals
    inconsistent with the robot's weight, swapped feet) → the implausible feet's ZMP term is
    dropped.
@@ -55,7 +54,7 @@ from wbc.sensing.plausibility import (
 )
 from wbc.sim.interface import RobotState
 
-__all__ = ["FallDetector", "SafetySupervisor", "Watchdog", "handles_encoder_noise", "support_polygon"]
+__all__ = ["FallDetector", "SafetySupervisor", "Watchdog", "support_polygon"]
 
 GRAVITY = 9.81
 SAFE_STATE_ACTION = "controller stopped; q_ref held at the last command"
@@ -95,21 +94,9 @@ class RegulatorGate:
         return getattr(self.inner, name)
 
 
-#: faults during which the ZMP regulator is faded out: a command delay turns the CoM-velocity
-#: damping into a limit cycle (simulation: ZMP error RMS 23 mm with a 3-tick delay, 8 mm without
-#: regulator, 1.6 mm normally)
-REGULATOR_OFF_FAULTS = ("control_delay",)
-#: the same for a regulator that does not handle encoder noise itself (no noise observer: the
-#: paper's PD, or the damping with ``observer_hz=None``): its damping would differentiate the
-#: noise, so under encoder noise it is faded out too (and the readings are low-passed)
-REGULATOR_OFF_FAULTS_NOISE_UNAWARE = ("encoder_noise", "control_delay")
-
-
-def handles_encoder_noise(regulator: Any) -> bool:
-    """Whether a ZMP regulator copes with encoder noise itself: it has a noise observer
-    (``VelocityDampingIntegral`` with ``observer_hz`` set, the default regulator)."""
-    inner = getattr(regulator, "inner", regulator)
-    return getattr(inner, "observer", None) is not None
+#: faults during which the ZMP regulator is faded out (a command delay only beyond the
+#: regulator's delay margin: `LatencyMonitor.beyond_margin`)
+REGULATOR_OFF_FAULTS = ("encoder_noise",)
 
 
 class Watchdog:
@@ -401,7 +388,8 @@ class SafetySupervisor:
     (default: model mass × 9.81); budget [s]: the watchdog's tick budget (default: the control
     period); force/encoder/fall: keyword options of `ForcePlausibility`, `EncoderPlausibility`,
     `FallDetector`; checks: False turns every plausibility check off (the controller gets the
-    raw readings; fall detection and the watchdog stay).
+    raw readings; fall detection and the watchdog stay). nominal_delay [ticks]: the plant's
+    known command delay (its profile's ``command_delay``), expected by the latency check.
     """
 
     def __init__(
@@ -415,6 +403,7 @@ class SafetySupervisor:
         fall: Mapping[str, Any] | None = None,
         latency: Mapping[str, Any] | None = None,
         checks: bool = True,
+        nominal_delay: int = 0,
     ):
         self.controller = controller
         robot = controller.robot
@@ -435,16 +424,17 @@ class SafetySupervisor:
                 self.gate = RegulatorGate(regulator)
                 task.regulator = self.gate
                 break
-        #: the regulator handles encoder noise itself: under encoder noise it stays on and the
-        #: readings are passed unfiltered (a low-pass in front of its observer is a limit cycle)
-        self.noise_aware = self.gate is not None and handles_encoder_noise(self.gate)
-        self.off_faults = (REGULATOR_OFF_FAULTS if self.noise_aware
-                           else REGULATOR_OFF_FAULTS_NOISE_UNAWARE)
+        self.off_faults = REGULATOR_OFF_FAULTS
         jit = {"jit": controller.jit}  # the checks take the controller's path by default
-        enc = jit | ({"filter_hz": None} if self.noise_aware else {}) | dict(encoder or {})
         self.encoders = EncoderPlausibility(robot.velocity_limit, self.dt, robot.joint_names,
-                                            log=self.faults, **enc)
-        self.latency = LatencyMonitor(robot.n, log=self.faults, **dict(latency or {}))
+                                            log=self.faults, **(jit | dict(encoder or {})))
+        if not (isinstance(nominal_delay, int | np.integer) and nominal_delay >= 0):
+            raise SafetyConfigError(f"nominal_delay must be an int >= 0 [ticks], got "
+                                       f"{nominal_delay!r}")
+        margin = 0 if self.gate is None else int(getattr(self.gate.inner, "delay_margin", 0))
+        self.latency = LatencyMonitor(robot.n, log=self.faults,
+                                      **({"expected": int(nominal_delay), "tolerated": margin}
+                                         | dict(latency or {})))
         self.fall = FallDetector(robot, self.dt, **(jit | dict(fall or {})))
         self.watchdog = Watchdog(self.dt if budget is None else budget)
         self.q_ref = robot.posture()
@@ -542,7 +532,9 @@ class SafetySupervisor:
             forces = self.forces.update(t, forces, self._alpha_kin(), upright=self.fall.tilt < 0.3)
         if self.gate is not None:
             off_faults = self.off_faults
-            off = bool(log.active) and any(kind in off_faults for kind, _ in log.active)
+            off = bool(log.active) and any(
+                kind in off_faults or (kind == "control_delay" and self.latency.beyond_margin)
+                for kind, _ in log.active)
             self.gate.target = 0.0 if off else 1.0
         # 5. the controller
         c1 = time.perf_counter()

@@ -43,13 +43,14 @@ Encoders (`EncoderPlausibility`):
 - **noise**: the noise std of each joint is estimated from the second difference of its readings
   (``var(Δ²q) = 6σ²`` for white noise; real motion contributes ``q̈ dt²``, ~1e-7 rad). Above
   ``noise_threshold`` it is reported, and the readings fed to the controller are low-passed at
-  ``filter_hz`` (None: passed on unfiltered). The supervisor passes them unfiltered to a ZMP
-  regulator that handles the noise itself and otherwise low-passes them and fades the regulator
-  out: see `wbc.controller.safety`.
+  ``filter_hz`` (None: passed on unfiltered). The supervisor low-passes them and fades the ZMP
+  regulator out (its CoM-velocity damping would differentiate the noise): see
+  `wbc.controller.safety`.
 
 Command latency (`LatencyMonitor`): the position reference the servo boards hold (``q_ref`` of
 the robot, read back like an echo) is matched against the commands sent in the last ticks; a
-match more than ``2`` ticks older than expected, for 20 ticks in a row, is a ``control_delay``.
+match more than ``2`` ticks older than expected (the plant's nominal delay), for 20 ticks in a
+row, is a ``control_delay``; it needs a fallback only beyond the regulator's delay margin.
 """
 
 from __future__ import annotations
@@ -149,8 +150,8 @@ class FaultLog:
         return [e.to_dict() for e in self.events]
 
 
-DELAY_FALLBACK = ("ZMP regulator faded out (with a delayed command its CoM-velocity damping "
-                  "oscillates)")
+DELAY_FALLBACK = ("ZMP regulator faded out (the delay exceeds the margin its gains were "
+                  "designed for: it would oscillate)")
 _DROP_FOOT = "ZMP term of this foot dropped (the other foot's ZMP only)"
 _DROP_BOTH = "ZMP term dropped (CoM-velocity damping from the encoders only)"
 
@@ -684,8 +685,10 @@ class LatencyMonitor:
     """Measures how many ticks late the servos apply the commands (see the module docstring).
 
     n: joints; depth: how many past commands are kept; expected: the normal lag [ticks] (0: the
-    command sent last tick is the one held now); excess: how many more ticks are a fault;
-    confirm: for how many ticks in a row.
+    command sent last tick is the one held now: the plant's nominal command delay); excess: how
+    many more ticks are a fault; confirm: for how many ticks in a row; tolerated: how many
+    ticks beyond ``expected`` the ZMP regulator is designed to stand (its ``delay_margin``): a
+    delay within it is reported but needs no fallback (`beyond_margin` stays False).
     """
 
     def __init__(
@@ -698,8 +701,10 @@ class LatencyMonitor:
         excess: int = 2,
         confirm: int = 20,
         tol: float = 1e-7,
+        tolerated: int = 0,
     ):
         self.n = int(n)
+        self.tolerated = int(tolerated)
         self.log = log if log is not None else FaultLog()
         self.depth = int(depth)
         self.expected = int(expected)
@@ -723,6 +728,11 @@ class LatencyMonitor:
 
     #: the echo is compared every this many ticks
     EVERY = 5
+
+    @property
+    def beyond_margin(self) -> bool:
+        """The last measured lag exceeds what the regulator stands (``expected + tolerated``)."""
+        return self.lag is not None and self.lag > self.expected + self.tolerated
 
     def update(self, t: float, echo: np.ndarray | None) -> int | None:
         """Compare the held reference ``echo`` with the history (every `EVERY` ticks); returns
@@ -757,9 +767,12 @@ class LatencyMonitor:
             self._lost = 0
             self._late += every
             if self._late >= self.confirm:
+                fallback = DELAY_FALLBACK if self.beyond_margin else (
+                    f"none: within the ZMP regulator's delay margin ({self.tolerated} ticks "
+                    f"beyond the nominal {self.expected})")
                 self.log.report(t, "control_delay", "command",
                                 f"commands applied {lag} ticks late (expected {self.expected})",
-                                DELAY_FALLBACK)
+                                fallback)
         else:
             self._late = self._lost = 0
         if lag is not None and lag < self.expected + self.excess:
