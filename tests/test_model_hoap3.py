@@ -1,5 +1,8 @@
 """The HOAP-3 model (hoap3.xml + hoap3.yaml) against the facts sheet, and Pinocchio against MuJoCo.
 
+The facts compared against are our test data, tests/data/hoap3_facts.yaml (the facts sheet's
+numbers the tests need, unchanged), so no test depends on a folder outside the repository.
+
 Tolerances:
 - numbers copied from the facts (origins, axes, limits, torques, masses, CoMs, inertias): 1e-12;
   the three massless links of the facts carry a 1e-6 kg / 1e-10 kg m² placeholder in the MJCF;
@@ -23,7 +26,7 @@ import yaml
 from wbc.model.kinematics import Kinematics
 from wbc.model.robot import RobotModel
 
-FACTS_PATH = Path(__file__).resolve().parents[1].parent / "shared" / "hoap3" / "hoap3.yaml"
+FACTS_PATH = Path(__file__).resolve().parent / "data" / "hoap3_facts.yaml"
 EXPECTED_JOINTS = (
     "l_hip_yaw l_hip_roll l_hip_pitch l_knee l_ankle_pitch l_ankle_roll "
     "r_hip_yaw r_hip_roll r_hip_pitch r_knee r_ankle_pitch r_ankle_roll "
@@ -38,8 +41,6 @@ POINT_SITES = ("l_sole", "r_sole", "l_hand_tip", "r_hand_tip", "head_top")
 
 @pytest.fixture(scope="module")
 def facts() -> dict:
-    if not FACTS_PATH.is_file():
-        pytest.skip(f"HOAP-3 facts sheet not found at {FACTS_PATH} (the shared directory is absent)")
     return yaml.safe_load(FACTS_PATH.read_text())
 
 

@@ -281,11 +281,13 @@ def test_launch_viewer_needs_a_display(sim: MujocoRobot, monkeypatch: pytest.Mon
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     if sys.platform.startswith("linux"):
-        with pytest.raises(SimulationError, match="display"):
+        with pytest.raises(SimulationError, match=r"display.*wbc run \.\.\. --video FILE\.mp4"):
             launch_viewer(sim)
 
 
-def test_video_recorder_writes_frames(sim: MujocoRobot, tmp_path) -> None:
+def test_video_recorder_writes_an_mp4(sim: MujocoRobot, tmp_path) -> None:
+    import imageio.v2 as imageio
+
     from wbc.sim.mujoco_backend import VideoRecorder
 
     if os.environ.get("MUJOCO_GL") not in (None, "egl", "glfw", "osmesa"):
@@ -295,14 +297,27 @@ def test_video_recorder_writes_frames(sim: MujocoRobot, tmp_path) -> None:
             sim.step()
             rec.capture()
     assert rec.frames in (3, 4)
-    out = rec.output
-    if out.suffix == ".mp4":
-        assert out.stat().st_size > 0
-    else:
-        assert len(list(out.glob("frame_*.png"))) == rec.frames
+    assert rec.output == tmp_path / "stand.mp4"
+    with imageio.get_reader(rec.output) as reader:  # a real H.264 MP4 that reads back
+        frames = [frame for frame in reader]
+    assert len(frames) == rec.frames and frames[0].shape == (120, 160, 3)
+    assert not list(tmp_path.glob("*_frames"))
 
 
-def test_real_time_factor(sim: MujocoRobot, capsys: pytest.CaptureFixture[str]) -> None:
+def test_video_without_imageio_ffmpeg_says_what_to_install(
+    sim: MujocoRobot, tmp_path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from wbc.sim.mujoco_backend import VideoRecorder
+
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import fails as if not installed
+    with pytest.raises(SimulationError, match="pip install imageio imageio-ffmpeg"):
+        VideoRecorder(sim, tmp_path / "stand.mp4", width=160, height=120)
+    assert not list(tmp_path.iterdir())  # no PNG frames instead
+    with pytest.raises(SimulationError, match=r"must end in \.mp4"):
+        VideoRecorder(sim, tmp_path / "stand.avi", width=160, height=120)
+
+
+def test_real_time_factor(sim: MujocoRobot) -> None:
     n = 2000
     t0 = time.perf_counter()
     for _ in range(n):
@@ -315,9 +330,8 @@ def test_real_time_factor(sim: MujocoRobot, capsys: pytest.CaptureFixture[str]) 
         sim.command(q)
         sim.step()
     loop = n * sim.dt / (time.perf_counter() - t0)
-    with capsys.disabled():
-        print(f"\nreal-time factor: physics alone {physics:.1f}x, read+command+step {loop:.1f}x")
-    assert physics > 1.0
+    rates = f"real-time factor: physics alone {physics:.1f}x, read+command+step {loop:.1f}x"
+    assert physics > 1.0 and loop > 1.0, rates
 
 
 def test_floor_friction_is_the_parameter(robot: RobotModel) -> None:

@@ -57,16 +57,16 @@ _BLOCK = 500
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``wbc bench``."""
     parser.add_argument("--ticks", type=int, default=10_000,
-                        help="timed ticks per variant, after the warm-up (default 10000)")
+                        help="timed ticks per variant, after the warm-up")
     parser.add_argument("--warmup", type=int, default=1_000,
-                        help="untimed ticks first (default 1000)")
+                        help="untimed ticks first")
     parser.add_argument("--no-baseline", action="store_true",
                         help="time only our tick (no NumPy and reference-solver baselines)")
     parser.add_argument("--no-default-stack", action="store_true",
                         help="do not also time the default paper_stack (posture tasks, sag "
                         "compensation)")
     parser.add_argument("--sim-seconds", type=float, default=5.0,
-                        help="simulated seconds of each closed-loop run (0: skip; default 5)")
+                        help="simulated seconds of each closed-loop run (0: skip)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead")
 
 
@@ -410,7 +410,8 @@ def format_report(r: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m wbc.bench``."""
-    parser = argparse.ArgumentParser(prog="wbc bench", description=__doc__)
+    parser = argparse.ArgumentParser(prog="wbc bench", description=__doc__,
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     add_arguments(parser)
     return run(parser.parse_args(argv))
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import tempfile
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -16,13 +17,28 @@ class UserError(WbcError):
     """A mistake in what the user typed: printed as one line, exit code 2."""
 
 
+class DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """``--help`` shows each option's default, except where there is none to show (a flag, no
+    value, an empty list)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        default = action.default
+        if default is None or isinstance(default, bool) or default == []:
+            return action.help or ""
+        return super()._get_help_string(action) or ""
+
+
 class OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are one line on stderr (no usage block), exit code 2.
 
     Subparsers inherit the class (``add_subparsers`` uses ``type(self)``), so every
     ``wbc ...: error: ...`` from argparse (unknown option, wrong type, bad choice, missing
-    argument) is a single line.
+    argument) is a single line, and every ``--help`` shows the defaults.
     """
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        kwargs.setdefault("formatter_class", DefaultsFormatter)
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -98,6 +114,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / scenario.kind
     video = Path(args.video) if args.video else None
     _output_folder(out)
+    _compile_notice(args.quiet)
     summary = run_scenario(scenario, out, progress=not args.quiet, video=video,
                            checks=not args.no_checks)
     print(format_summary(summary, out))
@@ -105,13 +122,28 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _output_folder(out) -> None:
-    """Create the output folder before a long run, so that a bad path fails at once."""
+    """Create the output folder and check it is writable before a long run, so that a bad path
+    fails at once."""
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UserError(f"cannot create the output folder {out}: {exc.strerror or exc}") from None
     if not out.is_dir():
         raise UserError(f"output folder {out} is not a folder")
+    try:
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".wbc-write-check-"):
+            pass
+    except OSError as exc:
+        raise UserError(f"cannot write into the output folder {out}: {exc.strerror or exc}") from None
+
+
+def _compile_notice(quiet: bool = False) -> None:
+    """Say on stderr, before it starts, that this run compiles the kernels first."""
+    from wbc.scenarios.progress import compile_notice
+
+    notice = None if quiet else compile_notice()
+    if notice:
+        print(notice, file=sys.stderr, flush=True)
 
 
 def cmd_faults(args: argparse.Namespace) -> int:
@@ -136,6 +168,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         grid = replace(grid, modes=tuple(m.strip() for m in args.modes.split(",") if m.strip()))
     out = Path(args.out) if args.out else Path("out") / "sweep"
     _output_folder(out)
+    _compile_notice(args.quiet)
     result = sweep_pushes(grid, out, jobs=args.jobs, progress=not args.quiet)
     print(f"push sweep ({args.grid} grid): {len(result.rows)} runs in {result.wall_s:.0f} s; "
           "largest push survived per direction:")
@@ -154,6 +187,7 @@ def cmd_soak(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else Path("out") / "soak"
     _output_folder(out)
+    _compile_notice(args.quiet)
     summary = run_soak(
         args.duration, out, force_noise=args.force_noise, encoder_noise=args.encoder_noise,
         seed=args.seed, window=args.window, drift_bound=args.drift_bound, zmp=args.zmp,
@@ -175,6 +209,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     scenario = _scenario_from_args(args)
     if scenario.faults:
         raise UserError("--fault works with wbc run only")
+    _compile_notice()
     robot = load_robot(scenario.robot)
     sim = MujocoRobot(robot)
     sim.reset()
@@ -275,8 +310,8 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=text)
         _scenario_arguments(p)
         if name == "run":
-            p.add_argument("--out", help="output folder (default out/SCENARIO)")
-            p.add_argument("--video", help="also render an MP4 offscreen to this file")
+            p.add_argument("--out", help="output folder (default: out/SCENARIO)")
+            p.add_argument("--video", help="also render an MP4 offscreen to this file (FILE.mp4)")
             p.add_argument("--quiet", action="store_true", help="no progress line")
             p.add_argument("--no-checks", action="store_true",
                            help="turn the controller's input plausibility checks off")
@@ -313,10 +348,10 @@ def _sweep_parser(sub) -> None:
                    help="coarse (8 directions, 272 runs), fine (16 directions, 1056 runs) or "
                    "tiny (a smoke test)")
     p.add_argument("--modes", default=None,
-                   help="comma-separated ZMP modes to compare (default off,damping)")
+                   help="comma-separated ZMP modes to compare (default: off,damping)")
     p.add_argument("--jobs", type=_positive_int, default=None,
                    help="processes in parallel (default: the number of CPUs)")
-    p.add_argument("--out", help="output folder (default out/sweep)")
+    p.add_argument("--out", help="output folder (default: out/sweep)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=cmd_sweep)
 
@@ -325,16 +360,16 @@ def _soak_parser(sub) -> None:
     from wbc.controller.zmp_regulation import REGULATORS
 
     p = sub.add_parser("soak", help="long standing run with sensor noise: drift, faults, tick times")
-    p.add_argument("--duration", type=float, default=600.0, help="simulated time [s] (600)")
+    p.add_argument("--duration", type=float, default=600.0, help="simulated time [s]")
     p.add_argument("--force-noise", type=float, default=0.3, help="force-sensor noise std [N]")
     p.add_argument("--encoder-noise", type=float, default=2.4e-5,
                    help="encoder noise std [rad] (2.4e-5: HOAP-3's 1/209 deg quantisation)")
     p.add_argument("--seed", type=int, default=0, help="noise seed")
-    p.add_argument("--window", type=float, default=60.0, help="statistics window [s] (60)")
+    p.add_argument("--window", type=float, default=60.0, help="statistics window [s]")
     p.add_argument("--drift-bound", type=float, default=0.05,
                    help="bound on max |q(t) - q(0)| over the last window [rad]")
     p.add_argument("--zmp", choices=REGULATORS, default="damping", help="ZMP regulator mode")
-    p.add_argument("--out", help="output folder (default out/soak)")
+    p.add_argument("--out", help="output folder (default: out/soak)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=cmd_soak)
 
@@ -345,9 +380,10 @@ def _scenario_arguments(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("scenario", choices=SCENARIOS, help="stand (optionally pushed) or squat")
     p.add_argument("--robot", default="hoap3", help="built-in robot name or robot config YAML")
-    p.add_argument("--duration", type=float, default=None, help="simulated time [s]")
+    p.add_argument("--duration", type=float, default=None,
+                   help="simulated time [s] (default: 8 for stand, 20 for squat)")
     p.add_argument("--zmp", choices=REGULATORS, default="damping",
-                   help="ZMP regulator: off, paper (the PD of eq. 13), damping (default)")
+                   help="ZMP regulator: off, paper (the PD of eq. 13), damping")
     p.add_argument("--no-zmp", action="store_true", help="same as --zmp off")
     p.add_argument("--zmp-gain", action="append", metavar="NAME=VALUE", default=[],
                    help="a gain of the ZMP regulator (repeatable; a pair as x,y), e.g. "
@@ -357,7 +393,8 @@ def _scenario_arguments(p: argparse.ArgumentParser) -> None:
                    help="push direction [deg], 0 = forward, 90 = to the left")
     p.add_argument("--push-at", type=float, default=2.0, help="push start [s]")
     p.add_argument("--push-duration", type=float, default=0.1, help="push duration [s]")
-    p.add_argument("--amplitude", type=float, default=0.03, help="squat amplitude A [m]")
+    p.add_argument("--amplitude", type=float, default=0.03,
+                   help="squat amplitude A [m]: the CoM travels 2 A down and back (0.03: 6 cm travel)")
     p.add_argument("--frequency", type=float, default=0.25, help="squat frequency [Hz]")
     p.add_argument("--force-noise", type=float, default=0.0, help="force-sensor noise std [N]")
     p.add_argument("--encoder-noise", type=float, default=0.0, help="encoder noise std [rad]")

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import time
+from pathlib import Path
 
 
 class Progress:
@@ -17,8 +19,15 @@ class Progress:
         self.dt = dt
         self.tty = sys.stderr.isatty()
         self._start = time.perf_counter()
+        self._rate_from = 0
         self._last = 0.0
         self._last_decile = -1
+
+    def restart_rate(self, done: int) -> None:
+        """Measure the rate from now and ``done`` ticks on (the run's summary leaves its first
+        warm-up ticks out of the real-time factor; the progress line does the same)."""
+        self._start = time.perf_counter()
+        self._rate_from = done
 
     def update(self, done: int) -> None:
         if not self.enabled:
@@ -41,9 +50,37 @@ class Progress:
 
     def _rate(self, done: int, now: float) -> str:
         wall = max(now - self._start, 1e-9)
-        sim = done * self.dt
-        return f"{sim:6.1f} s sim, {sim / wall:4.1f}x real time"
+        rate = (done - self._rate_from) * self.dt / wall
+        return f"{done * self.dt:6.1f} s sim, {rate:4.1f}x real time"
 
     def close(self) -> None:
         if self.enabled and self.tty:
             print(file=sys.stderr)
+
+
+def kernels_cached() -> bool:
+    """True when numba's on-disk cache holds wbc's compiled kernels, newer than their source
+    (``wbc/__pycache__/kernels.*.nbi``, or under ``NUMBA_CACHE_DIR``); False when the next run
+    compiles them (≈ 30–40 s on a 2-core machine)."""
+    from wbc import kernels
+
+    if not kernels.ENABLED:
+        return True  # the NumPy path compiles nothing
+    source = Path(kernels.__file__)
+    folders = [source.parent / "__pycache__"]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        folders.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    stamp = source.stat().st_mtime
+    for folder in folders:
+        index = list(folder.rglob("kernels.*.nbi")) if folder.is_dir() else []
+        if index and all(f.stat().st_mtime >= stamp for f in index):
+            return True
+    return False
+
+
+def compile_notice() -> str | None:
+    """The line to print before a run that will compile the kernels first, else None."""
+    if kernels_cached():
+        return None
+    return ("compiling the numba kernels (first run on this machine: about 30-40 s on 2 cores; "
+            "cached for the next runs)...")

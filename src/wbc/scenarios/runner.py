@@ -209,6 +209,7 @@ def run_scenario(
         if k == _WARMUP_TICKS:  # the first ticks compile the kernels (numba caches them)
             warmup_s = time.perf_counter() - wall0
             wall0 = time.perf_counter()
+            bar.restart_rate(k)
         if k % _PROGRESS_EVERY == 0:
             bar.update(min(round((t + dt) / dt), ticks))
         if sim.fell():

@@ -110,7 +110,23 @@ class Scenario:
             raise ScenarioError("zmp_gains and controller must be dicts of keyword arguments")
         if not math.isfinite(self.push.direction):
             raise ScenarioError(f"push direction must be finite [deg], got {self.push.direction}")
+        self._check_events_in_run()
         return self
+
+    def _check_events_in_run(self) -> None:
+        """A scheduled event (push, weight shift, fault) must begin before the run ends."""
+        events = []
+        if self.push.force > 0:
+            events.append(("push", self.push.at))
+        if self.weight_shift != 0:
+            events.append(("weight shift", self.weight_shift_at))
+        events += [(f"fault {fault.kind}", fault.at) for fault in self.faults]
+        for what, at in events:
+            if at >= self.duration:
+                raise ScenarioError(
+                    f"the {what} starts at {at:g} s, at or after the end of the run "
+                    f"({self.duration:g} s), so it would never happen: start it earlier or run longer"
+                )
 
 
 SCENARIOS = ("stand", "squat")

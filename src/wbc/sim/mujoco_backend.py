@@ -4,7 +4,7 @@ The only module of wbc that imports MuJoCo. `MujocoRobot` builds a scene around 
 MJCF (a floor plane, a light, tracking cameras), holds joint position references, reads the
 sole force sensors from the contacts, applies scheduled pushes to the torso and offers ground
 truth (base pose, torso height and tilt, CoM) for logs and fall detection. `VideoRecorder`
-writes an MP4 (imageio + imageio-ffmpeg, optional) or PNG frames; `launch_viewer` opens the
+writes an MP4 (imageio + imageio-ffmpeg); `launch_viewer` opens the
 interactive viewer where a display exists.
 
 Servo model (from the MJCF, simulation only): each DC joint is a MuJoCo position actuator,
@@ -687,9 +687,8 @@ def _ensure_offscreen_gl() -> None:
 class VideoRecorder:
     """Record a `MujocoRobot` at ``fps`` frames per simulated second: call `capture` every step.
 
-    Writes an MP4 with imageio + imageio-ffmpeg when both are installed, else PNG frames into
-    the folder ``<path without suffix>_frames/`` (see `output`). A context manager; `close`
-    finishes the file.
+    Writes an H.264 MP4 with imageio + imageio-ffmpeg (dependencies of wbc; SimulationError
+    naming what to install when they are missing). A context manager; `close` finishes the file.
     """
 
     def __init__(
@@ -719,19 +718,12 @@ class VideoRecorder:
                 f"cannot create a MuJoCo renderer ({exc}); without a display set MUJOCO_GL=egl "
                 "before importing mujoco (wbc.sim.mujoco_backend does when DISPLAY is unset)"
             ) from None
-        self._writer: Any = None
         try:
-            import imageio.v2 as imageio  # optional: pip install imageio imageio-ffmpeg
-
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._writer = imageio.get_writer(
-                self.path, fps=self.fps, codec="libx264", quality=7, macro_block_size=2
-            )
-            self.output = self.path
-        except (ImportError, ValueError, RuntimeError):
-            self._writer = None
-            self.output = self.path.with_suffix("").parent / (self.path.stem + "_frames")
-            self.output.mkdir(parents=True, exist_ok=True)
+            self._writer = _mp4_writer(self.path, self.fps)
+        except SimulationError:
+            self._renderer.close()
+            raise
+        self.output = self.path
         self.frames = 0
         self._next_t = sim.time
         self._closed = False
@@ -742,23 +734,16 @@ class VideoRecorder:
             raise SimulationError("this VideoRecorder is closed")
         if not force and self.sim.time < self._next_t - 1e-9:
             return False
-        frame = self.sim.render(self._renderer, self.camera)
-        if self._writer is not None:
-            self._writer.append_data(frame)
-        else:
-            from PIL import Image
-
-            Image.fromarray(frame).save(self.output / f"frame_{self.frames:05d}.png")
+        self._writer.append_data(self.sim.render(self._renderer, self.camera))
         self.frames += 1
         self._next_t += 1.0 / self.fps
         return True
 
     def close(self) -> Path:
-        """Finish the video; returns the MP4 path or the PNG folder."""
+        """Finish the video; returns its path."""
         if not self._closed:
             self._closed = True
-            if self._writer is not None:
-                self._writer.close()
+            self._writer.close()
             self._renderer.close()
         return self.output
 
@@ -774,6 +759,34 @@ class VideoRecorder:
         self.close()
 
 
+def _mp4_writer(path: Path, fps: float) -> Any:
+    """An imageio writer of an H.264 MP4 at ``path``; SimulationError (one line, what to
+    install or what is wrong) when it cannot write one."""
+    if path.suffix.lower() != ".mp4":
+        raise SimulationError(f"the video file must end in .mp4, got {path}")
+    try:
+        import imageio.v2 as imageio
+        import imageio_ffmpeg
+
+        imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError) as exc:
+        raise SimulationError(
+            f"writing {path.name} needs imageio and imageio-ffmpeg ({_one_line(exc)}): "
+            "pip install imageio imageio-ffmpeg"
+        ) from None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "wb"):
+            pass
+        return imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=2)
+    except (OSError, ValueError, RuntimeError) as exc:
+        raise SimulationError(f"cannot write the video {path}: {_one_line(exc)}") from None
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
 def launch_viewer(sim: MujocoRobot) -> Any:
     """Open MuJoCo's passive viewer on ``sim``; returns its handle.
 
@@ -783,7 +796,7 @@ def launch_viewer(sim: MujocoRobot) -> Any:
     if not _has_display():
         raise SimulationError(
             "no display (DISPLAY/WAYLAND_DISPLAY unset): the viewer needs one; record a video "
-            "with VideoRecorder instead"
+            "instead: wbc run ... --video FILE.mp4"
         )
     import mujoco.viewer
 
