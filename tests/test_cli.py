@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
+from pathlib import Path
+
+import pytest
 
 from wbc.cli import main
 
@@ -58,3 +62,57 @@ def test_zmp_gains_from_the_command_line(tmp_path, capsys):
                      "--quiet"]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and what in err[0]
+
+
+def test_summary_duration_is_rounded_to_the_tick(tmp_path, capsys):
+    assert main(["run", "stand", "--duration", "0.7", "--out", str(tmp_path), "--quiet"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert repr(summary["duration_s"]) == "0.7"
+
+
+def _no_simulation(monkeypatch):
+    import wbc.scenarios
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the simulation started before the user error was found")
+
+    monkeypatch.setattr(wbc.scenarios, "run_scenario", refuse)
+
+
+def test_unwritable_out_fails_before_simulating(tmp_path, monkeypatch, capsys):
+    _no_simulation(monkeypatch)
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    # root writes into a 0o555 folder anyway: then take a folder nobody can write into
+    out = Path("/sys/kernel") if os.geteuid() == 0 else locked
+    assert out.is_dir()
+    assert main(["run", "stand", "--duration", "0.3", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"cannot write into the output folder {out}" in err[0]
+
+
+@pytest.mark.parametrize(
+    ("options", "what"),
+    [(["--push-force", "5", "--push-at", "20"], "the push starts at 20 s"),
+     (["--push-force", "5", "--push-at", "2"], "the push starts at 2 s"),
+     (["--weight-shift", "0.02", "--weight-shift-at", "3"], "the weight shift starts at 3 s"),
+     (["--fault", "force_nan@2.5"], "the fault force_nan starts at 2.5 s")],
+)
+def test_an_event_after_the_end_of_the_run_is_a_user_error(tmp_path, monkeypatch, capsys,
+                                                           options, what):
+    _no_simulation(monkeypatch)
+    assert main(["run", "stand", "--duration", "2", *options, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and what in err[0] and "end of the run (2 s)" in err[0], err
+
+
+@pytest.mark.parametrize("command", ["model", "run", "view", "sweep", "soak", "bench"])
+def test_help_shows_the_defaults(command, capsys):
+    assert main([command, "--help"]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    expected = {"model": "(default: hoap3)", "run": "push start [s] (default: 2.0)",
+                "view": "(default: damping)", "sweep": "(default: coarse)",
+                "soak": "simulated time [s] (default: 600.0)", "bench": "(default: 10000)"}
+    assert expected[command] in out
+    assert "(default: None)" not in out and "(default: False)" not in out

@@ -10,6 +10,7 @@ import pytest
 from wbc import kernels
 from wbc.scenarios import Push, Scenario, ScenarioError, run_scenario
 from wbc.scenarios.log import read_csv
+from wbc.sim.faults import Fault
 
 
 @pytest.fixture(scope="module")
@@ -137,3 +138,20 @@ def test_the_runners_compiled_command_check_matches_numpy(robot):
         out = prev.copy()
         assert kernels.command_check(q, out, lower, upper, max_step, 1e-12) == (finite, bad)
         assert np.array_equal(out, q, equal_nan=True)
+
+
+@pytest.mark.parametrize(
+    "scenario",
+    [Scenario(duration=2.0, push=Push(5.0, 0.0, 2.0, 0.1)),
+     Scenario(duration=2.0, weight_shift=0.02, weight_shift_at=2.5),
+     Scenario(duration=2.0, faults=[Fault("force_nan", at=3.0)])],
+)
+def test_events_at_or_after_the_end_are_refused(scenario):
+    with pytest.raises(ScenarioError, match="at or after the end of the run"):
+        scenario.validate()
+
+
+def test_events_before_the_end_and_unused_defaults_are_accepted():
+    Scenario(duration=2.0, push=Push(5.0, 0.0, 1.99, 0.1), weight_shift=0.02,
+             weight_shift_at=1.5, faults=[Fault("force_nan", at=1.0)]).validate()
+    Scenario(duration=1.0).validate()  # push and weight shift off: their default times are unused

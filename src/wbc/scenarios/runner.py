@@ -322,7 +322,7 @@ def _summary(
     summary: dict[str, Any] = {
         "scenario": sc.kind,
         "zmp_mode": sc.zmp,
-        "duration_s": float(t[-1] + dt) if t.size else 0.0,
+        "duration_s": round(float(t[-1] + dt), 6) if t.size else 0.0,  # to the µs: no 8.000000000000451
         "fell": fall_time is not None,
         "fall_time_s": fall_time,
         "ticks": ticks,
