@@ -11,6 +11,7 @@ from wbc.model.so3 import orientation_error
 from wbc.tasks.task import Task, TickContext, check_rotation, check_vector
 
 _ROWS = {"pose": slice(0, 6), "position": slice(0, 3), "orientation": slice(3, 6)}
+_UNITS = {"pose": "m | rad", "position": "m", "orientation": "rad"}
 
 
 class FrameTask(Task):
@@ -33,6 +34,7 @@ class FrameTask(Task):
         super().__init__(name or f"{frame}_{mode}", 6 if mode == "pose" else 3, gain)
         self.frame = frame
         self.mode = mode
+        self.unit = _UNITS[mode]
         self.p_desired: np.ndarray | None = None
         self.R_desired: np.ndarray | None = None
         self.velocity = np.zeros(self.dim)
