@@ -392,7 +392,7 @@ def write_outputs(out: Path, log: RunLog, summary: dict[str, Any], figures: bool
     log.write_csv(out / "log.csv")
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json) + "\n")
     if figures:
-        save_figures(log.as_dict(), out, title=_title(summary))
+        save_figures(log.as_dict(), out, title=_title(summary), fall_time=summary.get("fall_time_s"))
 
 
 def _json(value: Any) -> Any:
