@@ -116,3 +116,25 @@ def test_help_shows_the_defaults(command, capsys):
                 "soak": "simulated time [s] (default: 600.0)", "bench": "(default: 10000)"}
     assert expected[command] in out
     assert "(default: None)" not in out and "(default: False)" not in out
+
+
+def test_run_with_video_writes_the_mp4(tmp_path, capsys):
+    video = tmp_path / "v.mp4"
+    assert main(["run", "stand", "--duration", "0.3", "--out", str(tmp_path), "--video",
+                 str(video), "--quiet"]) == 0
+    assert video.stat().st_size > 1000
+    assert not (tmp_path / "v_frames").exists()
+
+
+def test_video_without_imageio_ffmpeg_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys):
+    import sys
+
+    _no_simulation(monkeypatch)  # found before the run
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)
+    assert main(["run", "stand", "--duration", "0.3", "--out", str(tmp_path), "--video",
+                 str(tmp_path / "v.mp4"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pip install imageio imageio-ffmpeg" in err[0], err
+    assert not (tmp_path / "v_frames").exists()
+    assert main(["run", "stand", "--out", str(tmp_path), "--video", str(tmp_path / "v.avi")]) == 2
+    assert "must end in .mp4" in capsys.readouterr().err

@@ -7,6 +7,7 @@ import os
 import sys
 import tempfile
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -36,9 +37,9 @@ class OneLineParser(argparse.ArgumentParser):
     argument) is a single line, and every ``--help`` shows the defaults.
     """
 
-    def __init__(self, *args: object, **kwargs: object) -> None:
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("formatter_class", DefaultsFormatter)
-        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -114,6 +115,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / scenario.kind
     video = Path(args.video) if args.video else None
     _output_folder(out)
+    if video is not None:
+        from wbc.sim.mujoco_backend import check_video_path
+
+        check_video_path(video)
     _compile_notice(args.quiet)
     summary = run_scenario(scenario, out, progress=not args.quiet, video=video,
                            checks=not args.no_checks)

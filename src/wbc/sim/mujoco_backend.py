@@ -759,13 +759,15 @@ class VideoRecorder:
         self.close()
 
 
-def _mp4_writer(path: Path, fps: float) -> Any:
-    """An imageio writer of an H.264 MP4 at ``path``; SimulationError (one line, what to
-    install or what is wrong) when it cannot write one."""
+def check_video_path(path: str | Path) -> None:
+    """Raise SimulationError (one line: what is wrong, what to install) unless an MP4 can be
+    written at ``path``: it ends in ``.mp4``, and imageio and imageio-ffmpeg with its ffmpeg
+    binary are there. Cheap: call it before a long run."""
+    path = Path(path)
     if path.suffix.lower() != ".mp4":
         raise SimulationError(f"the video file must end in .mp4, got {path}")
     try:
-        import imageio.v2 as imageio
+        import imageio.v2  # noqa: F401
         import imageio_ffmpeg
 
         imageio_ffmpeg.get_ffmpeg_exe()
@@ -774,6 +776,14 @@ def _mp4_writer(path: Path, fps: float) -> Any:
             f"writing {path.name} needs imageio and imageio-ffmpeg ({_one_line(exc)}): "
             "pip install imageio imageio-ffmpeg"
         ) from None
+
+
+def _mp4_writer(path: Path, fps: float) -> Any:
+    """An imageio writer of an H.264 MP4 at ``path``; SimulationError (one line) when it
+    cannot write one."""
+    check_video_path(path)
+    import imageio.v2 as imageio
+
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with open(path, "wb"):
