@@ -64,12 +64,6 @@ def test_zmp_gains_from_the_command_line(tmp_path, capsys):
         assert len(err) == 1 and what in err[0]
 
 
-def test_summary_duration_is_rounded_to_the_tick(tmp_path, capsys):
-    assert main(["run", "stand", "--duration", "0.7", "--out", str(tmp_path), "--quiet"]) == 0
-    summary = json.loads((tmp_path / "summary.json").read_text())
-    assert repr(summary["duration_s"]) == "0.7"
-
-
 def _no_simulation(monkeypatch):
     import wbc.scenarios
 
@@ -118,12 +112,14 @@ def test_help_shows_the_defaults(command, capsys):
     assert "(default: None)" not in out and "(default: False)" not in out
 
 
-def test_run_with_video_writes_the_mp4(tmp_path, capsys):
+def test_run_with_video_writes_the_mp4_and_a_rounded_duration(tmp_path, capsys):
     video = tmp_path / "v.mp4"
-    assert main(["run", "stand", "--duration", "0.3", "--out", str(tmp_path), "--video",
+    assert main(["run", "stand", "--duration", "0.7", "--out", str(tmp_path), "--video",
                  str(video), "--quiet"]) == 0
     assert video.stat().st_size > 1000
     assert not (tmp_path / "v_frames").exists()
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert repr(summary["duration_s"]) == "0.7"  # not 0.7000000000000004
 
 
 def test_video_without_imageio_ffmpeg_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys):

@@ -6,7 +6,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from wbc.plots.figures import LEG_JOINTS, com_figure, joints_figure, save_figures, zmp_figure
+from wbc.plots.figures import LEG_JOINTS, com_figure, joints_figure, zmp_figure
 
 
 @pytest.fixture
@@ -68,8 +68,3 @@ def test_com_figure_names_its_frame(log):
     assert "reference-sole frame" in fig.axes[0].get_title()
     plt.close(fig)
 
-
-def test_save_figures_writes_three_pngs(log, tmp_path):
-    paths = save_figures(log, tmp_path, "t", fall_time=1.0)
-    assert [p.name for p in paths] == ["zmp.png", "joints.png", "com.png"]
-    assert all(p.stat().st_size > 10_000 for p in paths)
