@@ -62,3 +62,19 @@ def test_run_says_it_compiles_before_it_starts(tmp_path, monkeypatch, capsys, qu
         assert not any("compiling" in line for line in err)
     else:
         assert err[0].startswith("compiling the numba kernels"), err[:2]
+
+
+def test_kernels_cached_finds_numbas_cache_dir(tmp_path, monkeypatch):
+    from numba.core.caching import _CacheLocator
+
+    source = tmp_path / "src" / "kernels.py"
+    source.parent.mkdir()
+    source.write_text("# kernels\n")
+    monkeypatch.setattr(kernels, "__file__", str(source))
+    monkeypatch.setattr(kernels, "ENABLED", True)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    assert not kernels_cached()
+    folder = tmp_path / "cache" / _CacheLocator.get_suitable_cache_subpath(str(source))
+    folder.mkdir(parents=True)
+    (folder / "kernels.log3-101.py311.nbi").write_bytes(b"")
+    assert kernels_cached()

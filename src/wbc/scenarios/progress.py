@@ -60,27 +60,38 @@ class Progress:
 
 def kernels_cached() -> bool:
     """True when numba's on-disk cache holds wbc's compiled kernels, newer than their source
-    (``wbc/__pycache__/kernels.*.nbi``, or under ``NUMBA_CACHE_DIR``); False when the next run
-    compiles them (≈ 30–40 s on a 2-core machine)."""
+    (``wbc/__pycache__/kernels.*.nbi``, or numba's other cache folders); False when the next
+    run compiles them (25–30 s on a 2-core machine)."""
     from wbc import kernels
 
     if not kernels.ENABLED:
         return True  # the NumPy path compiles nothing
     source = Path(kernels.__file__)
-    folders = [source.parent / "__pycache__"]
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        folders.append(Path(os.environ["NUMBA_CACHE_DIR"]))
     stamp = source.stat().st_mtime
-    for folder in folders:
-        index = list(folder.rglob("kernels.*.nbi")) if folder.is_dir() else []
+    for folder in _cache_folders(source):
+        index = list(folder.glob("kernels.*.nbi")) if folder.is_dir() else []
         if index and all(f.stat().st_mtime >= stamp for f in index):
             return True
     return False
+
+
+def _cache_folders(source: Path) -> list[Path]:
+    """Where numba may cache the functions of ``source``: beside it, else under
+    ``NUMBA_CACHE_DIR`` or the user's cache folder (numba's own sub-folder naming)."""
+    folders = [source.parent / "__pycache__"]
+    try:
+        from numba.core.caching import _CacheLocator
+        from numba.misc.appdirs import AppDirs
+    except ImportError:
+        return folders
+    sub = _CacheLocator.get_suitable_cache_subpath(str(source))
+    roots = (os.environ.get("NUMBA_CACHE_DIR"), AppDirs(appname="numba", appauthor=False).user_cache_dir)
+    return folders + [Path(root) / sub for root in roots if root]
 
 
 def compile_notice() -> str | None:
     """The line to print before a run that will compile the kernels first, else None."""
     if kernels_cached():
         return None
-    return ("compiling the numba kernels (first run on this machine: about 30-40 s on 2 cores; "
+    return ("compiling the numba kernels (first run on this machine: about 30 s on 2 cores; "
             "cached for the next runs)...")
