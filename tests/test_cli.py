@@ -134,3 +134,21 @@ def test_video_without_imageio_ffmpeg_is_one_line_and_exit_2(tmp_path, monkeypat
     assert not (tmp_path / "v_frames").exists()
     assert main(["run", "stand", "--out", str(tmp_path), "--video", str(tmp_path / "v.avi")]) == 2
     assert "must end in .mp4" in capsys.readouterr().err
+
+
+def test_view_without_a_display_names_the_video_option_at_once(monkeypatch, capsys):
+    import sys
+
+    import wbc.model
+
+    monkeypatch.setattr(sys, "platform", "linux")  # elsewhere a display is assumed
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the robot was loaded before the missing display was found")
+
+    monkeypatch.setattr(wbc.model, "load_robot", refuse)
+    assert main(["view", "stand"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "wbc run ... --video FILE.mp4" in err[0], err

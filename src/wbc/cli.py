@@ -209,11 +209,12 @@ def cmd_view(args: argparse.Namespace) -> int:
 
     from wbc.controller import SquatReference, paper_stack
     from wbc.model import load_robot
-    from wbc.sim.mujoco_backend import MujocoRobot, launch_viewer
+    from wbc.sim.mujoco_backend import MujocoRobot, check_display, launch_viewer
 
     scenario = _scenario_from_args(args)
     if scenario.faults:
         raise UserError("--fault works with wbc run only")
+    check_display()
     _compile_notice()
     robot = load_robot(scenario.robot)
     sim = MujocoRobot(robot)

@@ -797,17 +797,23 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
-def launch_viewer(sim: MujocoRobot) -> Any:
-    """Open MuJoCo's passive viewer on ``sim``; returns its handle.
-
-    Use: ``with launch_viewer(sim) as v: while v.is_running(): sim.step(); v.sync()``.
-    Raises SimulationError without a display.
-    """
+def check_display() -> None:
+    """Raise SimulationError (one line, naming what to do instead) when there is no display for
+    the interactive viewer."""
     if not _has_display():
         raise SimulationError(
             "no display (DISPLAY/WAYLAND_DISPLAY unset): the viewer needs one; record a video "
             "instead: wbc run ... --video FILE.mp4"
         )
+
+
+def launch_viewer(sim: MujocoRobot) -> Any:
+    """Open MuJoCo's passive viewer on ``sim``; returns its handle.
+
+    Use: ``with launch_viewer(sim) as v: while v.is_running(): sim.step(); v.sync()``.
+    Raises SimulationError without a display (`check_display`).
+    """
+    check_display()
     import mujoco.viewer
 
     return mujoco.viewer.launch_passive(sim.model, sim.data)
