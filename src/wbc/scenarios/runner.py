@@ -209,6 +209,7 @@ def run_scenario(
         if k == _WARMUP_TICKS:  # the first ticks compile the kernels (numba caches them)
             warmup_s = time.perf_counter() - wall0
             wall0 = time.perf_counter()
+            bar.restart_rate(k)
         if k % _PROGRESS_EVERY == 0:
             bar.update(min(round((t + dt) / dt), ticks))
         if sim.fell():
@@ -321,7 +322,7 @@ def _summary(
     summary: dict[str, Any] = {
         "scenario": sc.kind,
         "zmp_mode": sc.zmp,
-        "duration_s": float(t[-1] + dt) if t.size else 0.0,
+        "duration_s": round(float(t[-1] + dt), 6) if t.size else 0.0,  # to the µs: no 8.000000000000451
         "fell": fall_time is not None,
         "fall_time_s": fall_time,
         "ticks": ticks,
@@ -391,7 +392,7 @@ def write_outputs(out: Path, log: RunLog, summary: dict[str, Any], figures: bool
     log.write_csv(out / "log.csv")
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json) + "\n")
     if figures:
-        save_figures(log.as_dict(), out, title=_title(summary))
+        save_figures(log.as_dict(), out, title=_title(summary), fall_time=summary.get("fall_time_s"))
 
 
 def _json(value: Any) -> Any:
