@@ -89,7 +89,7 @@ def _scenario_from_args(args: argparse.Namespace):  # -> Scenario
 
 
 def _zmp_gains(items: list[str]) -> dict[str, float | tuple[float, ...]]:
-    """``["ki=5", "axes=1,0"]`` → ``{"ki": 5.0, "axes": (1.0, 0.0)}`` (a comma makes a tuple;
+    """``["ki=5", "kv=0.6,0.25"]`` → ``{"ki": 5.0, "kv": (0.6, 0.25)}`` (a comma makes a tuple;
     the names and values are checked by the regulator)."""
     gains: dict[str, float | tuple[float, ...]] = {}
     for item in items:
@@ -393,7 +393,7 @@ def _scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-zmp", action="store_true", help="same as --zmp off")
     p.add_argument("--zmp-gain", action="append", metavar="NAME=VALUE", default=[],
                    help="a gain of the ZMP regulator (repeatable; a pair as x,y), e.g. "
-                        "--zmp-gain ki=5 --zmp-gain kd=0.1 --zmp-gain axes=1,0")
+                        "--zmp-gain kv=0.6,0.25 --zmp-gain velocity_cutoff_hz=6")
     p.add_argument("--push-force", type=float, default=0.0, help="push force [N] (0: no push)")
     p.add_argument("--push-direction", type=float, default=0.0,
                    help="push direction [deg], 0 = forward, 90 = to the left")
