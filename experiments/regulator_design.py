@@ -30,8 +30,8 @@ import csv
 import sys
 
 import numpy as np
-
 from _common import OUT, log
+
 from wbc.controller import paper_stack
 from wbc.controller.zmp_regulation import DESIGN_DELAY_MARGIN, DelayRobustDamping, ZmpRegulator
 from wbc.model import load_robot
@@ -251,9 +251,9 @@ def _analyse(frf: dict) -> None:
 def _figure(frf: dict, w: np.ndarray) -> None:
     import matplotlib
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from pathlib import Path
+
+    import matplotlib.pyplot as plt
     f = w / (2.0 * np.pi)
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
     for axis in (0, 1):
