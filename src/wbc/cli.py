@@ -68,6 +68,7 @@ def _scenario_from_args(args: argparse.Namespace):  # -> Scenario
         amplitude=args.amplitude, frequency=args.frequency, robot=args.robot,
         force_noise=args.force_noise, encoder_noise=args.encoder_noise, seed=args.seed,
         faults=faults, weight_shift=args.weight_shift, weight_shift_at=args.weight_shift_at,
+        plant=args.plant, command_delay=args.command_delay, model_error=args.model_error,
     ).validate()
 
 
@@ -136,7 +137,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         grid = replace(grid, modes=tuple(m.strip() for m in args.modes.split(",") if m.strip()))
     out = Path(args.out) if args.out else Path("out") / "sweep"
     _output_folder(out)
-    result = sweep_pushes(grid, out, jobs=args.jobs, progress=not args.quiet)
+    result = sweep_pushes(grid, out, jobs=args.jobs, progress=not args.quiet, plant=args.plant,
+                          command_delay=args.command_delay, model_error=args.model_error)
     print(f"push sweep ({args.grid} grid): {len(result.rows)} runs in {result.wall_s:.0f} s; "
           "largest push survived per direction:")
     print(format_largest(result))
@@ -157,7 +159,8 @@ def cmd_soak(args: argparse.Namespace) -> int:
     summary = run_soak(
         args.duration, out, force_noise=args.force_noise, encoder_noise=args.encoder_noise,
         seed=args.seed, window=args.window, drift_bound=args.drift_bound, zmp=args.zmp,
-        progress=not args.quiet,
+        progress=not args.quiet, plant=args.plant, command_delay=args.command_delay,
+        model_error=args.model_error,
     )
     print(format_soak(summary))
     print(f"  wrote {out}/soak.json, soak.csv, soak.png")
@@ -176,7 +179,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     if scenario.faults:
         raise UserError("--fault works with wbc run only")
     robot = load_robot(scenario.robot)
-    sim = MujocoRobot(robot)
+    sim = MujocoRobot(robot, plant=scenario.plant_profile(robot), seed=scenario.seed,
+                      force_noise_std=scenario.force_noise, encoder_noise_std=scenario.encoder_noise)
     sim.reset()
     sim.settle(scenario.settle)
     ctrl = paper_stack(robot, zmp=scenario.zmp, dt=sim.dt)
@@ -219,6 +223,8 @@ def format_summary(summary: dict, out) -> str:
         f"{mm('feet_pos_err_max_m')} / {summary['feet_ori_err_max_rad']:.4f} rad",
         f"  ZMP error RMS {mm('zmp_err_rms_m')}, max {mm('zmp_err_max_m')}",
     ]
+    if summary.get("plant"):
+        lines.append(f"  plant: {summary['plant']['description']}")
     if "push_force_n" in summary:
         rec = summary["zmp_recovery_time_s"]
         lines.append(
@@ -316,6 +322,7 @@ def _sweep_parser(sub) -> None:
                    help="comma-separated ZMP modes to compare (default off,damping)")
     p.add_argument("--jobs", type=_positive_int, default=None,
                    help="processes in parallel (default: the number of CPUs)")
+    _plant_arguments(p)
     p.add_argument("--out", help="output folder (default out/sweep)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=cmd_sweep)
@@ -334,6 +341,7 @@ def _soak_parser(sub) -> None:
     p.add_argument("--drift-bound", type=float, default=0.05,
                    help="bound on max |q(t) - q(0)| over the last window [rad]")
     p.add_argument("--zmp", choices=REGULATORS, default="damping", help="ZMP regulator mode")
+    _plant_arguments(p)
     p.add_argument("--out", help="output folder (default out/soak)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=cmd_soak)
@@ -369,6 +377,20 @@ def _scenario_arguments(p: argparse.ArgumentParser) -> None:
                    help="move the CoM reference toward the left foot by this much [m] (- right)")
     p.add_argument("--weight-shift-at", type=float, default=1.0,
                    help="start of the weight shift (1 s long) [s]")
+    _plant_arguments(p)
+
+
+def _plant_arguments(p: argparse.ArgumentParser) -> None:
+    from wbc.scenarios.scenario import DEFAULT_PLANT
+    from wbc.sim.plant import PLANT_NAMES
+
+    p.add_argument("--plant", choices=PLANT_NAMES, default=DEFAULT_PLANT,
+                   help="simulated plant: default (the robot config's plant: delay, "
+                   f"quantisation, sensor errors, model error) or ideal (default {DEFAULT_PLANT})")
+    p.add_argument("--command-delay", type=int, default=None, metavar="TICKS",
+                   help="override the plant's command delay [control ticks]")
+    p.add_argument("--model-error", type=float, default=None, metavar="FRACTION",
+                   help="override the plant's model error (e.g. 0.05: masses within 5 %%)")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -41,7 +41,9 @@ class RobotModel:
     """A loaded robot: its Pinocchio model (free-flyer base) and controller configuration.
 
     Joint vectors ``q`` handed to wbc hold the controlled joints only, in ``joint_names`` order
-    (the order of the model file), in radians.
+    (the order of the model file), in radians. ``plant`` is the configuration's ``plant:``
+    section as written (None without one): how the simulated robot departs from the ideal
+    plant, read by ``wbc.sim.plant.PlantProfile.from_robot`` (the controller never uses it).
     """
 
     name: str
@@ -60,6 +62,7 @@ class RobotModel:
     torso_frame: str | None = None
     joint_limit_task_joints: tuple[str, ...] = ()
     servo_stiffness: np.ndarray | None = None
+    plant: dict[str, Any] | None = None
     config: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @property
@@ -187,6 +190,7 @@ _FIELD_KINDS: dict[str, tuple[tuple[type, ...], str]] = {
     "postures": ((dict, type(None)), "a mapping of posture name to {joint: angle}"),
     "default_posture": ((str,), "a posture name"),
     "locked_posture": ((str,), "a posture name"),
+    "plant": ((dict, type(None)), "a mapping of plant-profile fields (see wbc.sim.plant)"),
 }
 
 
@@ -215,7 +219,8 @@ def robot_from_config(config: dict[str, Any], base_dir: Path = Path()) -> RobotM
     ``feet.{left,right}.sensors`` (sensor frame names, or [x, y] positions in the sole frame).
     Optional: ``controlled_joints`` (others are locked at ``locked_posture``), ``sole_size``,
     ``imu``, ``torso``, ``velocity_limit`` (scalar or per joint), ``postures``,
-    ``default_posture``, ``joint_limit_task_joints``. Any missing or malformed field raises
+    ``default_posture``, ``joint_limit_task_joints``, ``plant`` (the simulated plant's profile,
+    kept as a mapping; no section: the ideal plant). Any missing or malformed field raises
     ModelError (or JointNotFound / FrameNotFound for an unknown name).
     """
     if not isinstance(config, dict):
@@ -368,6 +373,7 @@ def _robot_from_config(config: dict[str, Any], base_dir: Path) -> RobotModel:
         torso_frame=frame(torso, "torso") if torso else None,
         joint_limit_task_joints=jl_joints,
         servo_stiffness=servo,
+        plant=None if config.get("plant") is None else dict(config["plant"]),
         config=dict(config),
     )
 

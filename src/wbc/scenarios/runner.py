@@ -62,15 +62,20 @@ def run_scenario(
 
     scenario.validate()
     robot = load_robot(scenario.robot)
+    plant_profile = scenario.plant_profile(robot)
     sim = MujocoRobot(
         robot,
         force_noise_std=scenario.force_noise,
         encoder_noise_std=scenario.encoder_noise,
         seed=scenario.seed,
+        plant=plant_profile,
+        model_error_seed=scenario.seed,
     )
     sim.reset()
     sim.settle(scenario.settle)
     dt = sim.dt
+    # the applied plant (plant_profile: a wbc.sim.plant.PlantProfile) is known here, before the
+    # controller is built, should the controller be told the nominal command delay
     ctrl = paper_stack(robot, zmp=scenario.zmp, dt=dt, zmp_gains=scenario.zmp_gains or None,
                        **scenario.controller)
     bot = FaultyRobot(sim, scenario.faults, seed=scenario.seed + 1) if scenario.faults else sim
@@ -231,6 +236,7 @@ def run_scenario(
         sim.clipped_commands, log,
     )
     summary.update(_safety_summary(supervisor, bot, ctrl_us[:done], tick_us[:done]))
+    summary["plant"] = _plant_summary(scenario, plant_profile, sim)
     # a run the supervisor stopped (safe state: the task controller gave up) did not survive,
     # even when the robot, holding its last command, had not fallen yet when the run ended
     summary["survived"] = not summary["fell"] and summary["safe_state"] is None
@@ -274,6 +280,16 @@ SAFE_STATE_WATCH = 1.0
 _WARMUP_TICKS = 10
 """Ticks left out of the real-time factor: the first ones compile numba's kernels on a fresh
 install (≈ 10 s, then cached on disk), which says nothing about the loop's speed."""
+
+
+def _plant_summary(sc: Scenario, profile: Any, sim: Any) -> dict[str, Any]:
+    """The applied plant profile as plain numbers, with its name, overrides and seed."""
+    out = profile.as_dict()
+    out["name"] = sc.plant
+    out["overrides"] = [k for k in ("command_delay", "model_error") if getattr(sc, k) is not None]
+    out["model_error_seed"] = sim.model_error_seed if profile.model_error > 0 else None
+    out["description"] = profile.describe()
+    return out
 
 
 def _load(f: Any) -> float:

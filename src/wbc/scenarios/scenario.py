@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -11,6 +11,13 @@ import numpy as np
 from wbc.controller.zmp_regulation import REGULATORS
 from wbc.exceptions import FaultSpecError, WbcError
 from wbc.sim.faults import Fault
+from wbc.sim.plant import PLANT_NAMES, PlantError, PlantProfile
+
+DEFAULT_PLANT = "ideal"
+"""The plant a `Scenario` simulates unless told otherwise: ``"ideal"`` (the old plant: no
+delay, exact sensors and model) or ``"default"`` (the robot configuration's ``plant:`` profile,
+`wbc.sim.plant.PlantProfile.from_robot`). Ideal until the ZMP regulator is stable on the
+delayed plant."""
 
 
 class ScenarioError(WbcError):
@@ -52,7 +59,9 @@ class Scenario:
     arguments of ``paper_stack`` (e.g. ``{"sag_compensation": False}``) for experiments.
     faults: `wbc.sim.faults.Fault` to inject. weight_shift [m]: move the CoM reference this far
     along the line from the right sole to the left (+: onto the left foot), in 1 s from
-    ``weight_shift_at`` [s] (a smoothstep).
+    ``weight_shift_at`` [s] (a smoothstep). plant: ``"default"`` (the robot's plant profile)
+    or ``"ideal"`` (`DEFAULT_PLANT`); command_delay [ticks] and model_error [fraction]
+    override the profile's when not None. force_noise and encoder_noise add to the profile's.
     """
 
     kind: str = "stand"
@@ -72,6 +81,9 @@ class Scenario:
     faults: list[Fault] = field(default_factory=list)
     weight_shift: float = 0.0
     weight_shift_at: float = 1.0
+    plant: str = DEFAULT_PLANT
+    command_delay: int | None = None
+    model_error: float | None = None
 
     def validate(self) -> Scenario:
         """Check every field; raise ScenarioError naming the first bad one."""
@@ -110,7 +122,27 @@ class Scenario:
             raise ScenarioError("zmp_gains and controller must be dicts of keyword arguments")
         if not math.isfinite(self.push.direction):
             raise ScenarioError(f"push direction must be finite [deg], got {self.push.direction}")
+        if self.plant not in PLANT_NAMES:
+            raise ScenarioError(f"unknown plant {self.plant!r}; choose one of {', '.join(PLANT_NAMES)}")
+        try:  # the overrides' ranges are the profile's
+            PlantProfile(command_delay=0 if self.command_delay is None else self.command_delay,
+                         model_error=0.0 if self.model_error is None else self.model_error)
+        except PlantError as exc:
+            raise ScenarioError(str(exc)) from None
         return self
+
+    def plant_profile(self, robot: Any) -> PlantProfile:
+        """The plant this scenario simulates on ``robot``: its named profile, with the
+        overrides (`wbc.sim.plant.PlantProfile`)."""
+        try:
+            profile = PlantProfile.named(self.plant, robot)
+        except PlantError as exc:
+            raise ScenarioError(str(exc)) from None
+        if self.command_delay is not None:
+            profile = replace(profile, command_delay=self.command_delay)
+        if self.model_error is not None:
+            profile = replace(profile, model_error=self.model_error)
+        return profile
 
 
 SCENARIOS = ("stand", "squat")

@@ -48,10 +48,14 @@ def run_soak(
     zmp: str = "damping",
     log_rate: float = 10.0,
     progress: bool = True,
+    plant: str | None = None,
+    command_delay: int | None = None,
+    model_error: float | None = None,
 ) -> dict[str, Any]:
-    """Run the soak (see the module docstring); returns its summary."""
+    """Run the soak (see the module docstring); returns its summary. ``plant`` (None: the
+    scenarios' `DEFAULT_PLANT`), ``command_delay`` and ``model_error`` as in `Scenario`."""
     from wbc.scenarios.runner import run_scenario
-    from wbc.scenarios.scenario import Scenario
+    from wbc.scenarios.scenario import DEFAULT_PLANT, Scenario
 
     duration = real(duration, "soak duration [s]", SoakError, minimum=0.0, maximum=86400.0, strict=True)
     window = real(window, "soak window [s]", SoakError, minimum=0.0, maximum=3600.0, strict=True)
@@ -60,6 +64,8 @@ def run_soak(
     scenario = Scenario(
         "stand", duration=duration, zmp=zmp, force_noise=force_noise,
         encoder_noise=encoder_noise, seed=seed, log_rate=log_rate,
+        plant=DEFAULT_PLANT if plant is None else plant, command_delay=command_delay,
+        model_error=model_error,
     ).validate()
     series: dict[str, Any] = {}
     run = run_scenario(scenario, None, progress=progress, series=series)
@@ -101,6 +107,7 @@ def run_soak(
         "duration_s": run["duration_s"],
         "force_noise_n": force_noise,
         "encoder_noise_rad": encoder_noise,
+        "plant": run["plant"],
         "window_s": window,
         "fell": run["fell"],
         "safe_state": run["safe_state"],

@@ -136,6 +136,9 @@ class PushCase:
     kind: str = "short"
     push_at: float = 1.0
     after: float = 2.5
+    plant: str | None = None
+    command_delay: int | None = None
+    model_error: float | None = None
 
     @property
     def impulse(self) -> float:
@@ -145,7 +148,7 @@ class PushCase:
 def run_case(case: PushCase) -> dict[str, Any]:
     """Simulate one push; the table row."""
     from wbc.scenarios.runner import run_scenario
-    from wbc.scenarios.scenario import Push, Scenario
+    from wbc.scenarios.scenario import DEFAULT_PLANT, Push, Scenario
 
     scenario = Scenario(
         "stand",
@@ -153,6 +156,9 @@ def run_case(case: PushCase) -> dict[str, Any]:
         zmp=case.zmp,
         push=Push(case.force, case.direction, case.push_at, case.duration),
         log_rate=50.0,
+        plant=DEFAULT_PLANT if case.plant is None else case.plant,
+        command_delay=case.command_delay,
+        model_error=case.model_error,
     )
     s = run_scenario(scenario, None, progress=False)
     safe = s.get("safe_state")
@@ -314,16 +320,35 @@ def sweep_pushes(
     *,
     jobs: int | None = None,
     progress: bool = True,
+    plant: str | None = None,
+    command_delay: int | None = None,
+    model_error: float | None = None,
 ) -> SweepResult:
-    """Run the push-recovery sweep; write ``pushes.csv``, ``push_map.png``, ``sweep.json``."""
+    """Run the push-recovery sweep; write ``pushes.csv``, ``push_map.png``, ``sweep.json``.
+
+    ``plant`` (None: the scenarios' `DEFAULT_PLANT`), ``command_delay`` and ``model_error``: the
+    simulated plant of every run, as in `wbc.scenarios.scenario.Scenario`."""
+    from dataclasses import replace
+
+    from wbc.model import load_robot
+    from wbc.scenarios.scenario import DEFAULT_PLANT, Scenario, ScenarioError
+
     if isinstance(grid, str):
         if grid not in GRIDS:
             raise SweepError(f"unknown grid {grid!r}; choose one of {', '.join(GRIDS)}")
         grid = GRIDS[grid]
     grid.validate()
     jobs = _jobs(jobs)
+    plant = DEFAULT_PLANT if plant is None else plant
+    try:  # a bad plant fails now, not in every worker
+        probe = Scenario("stand", plant=plant, command_delay=command_delay, model_error=model_error)
+        profile = probe.validate().plant_profile(load_robot(probe.robot))
+    except ScenarioError as exc:
+        raise SweepError(str(exc)) from None
+    cases = [replace(c, plant=plant, command_delay=command_delay, model_error=model_error)
+             for c in grid.cases()]
     t0 = time.perf_counter()
-    rows = run_cases(grid.cases(), jobs=jobs, progress=progress)
+    rows = run_cases(cases, jobs=jobs, progress=progress)
     result = SweepResult(rows, grid, wall_s=time.perf_counter() - t0)
     for kind in ("short", "sustained"):
         result.largest[kind] = {m: largest_survived(rows, kind, m) for m in grid.modes}
@@ -335,6 +360,7 @@ def sweep_pushes(
         save_push_map(rows, out / "push_map.png", grid.short_duration, grid.sustained_duration)
         info = {
             "grid": asdict(grid),
+            "plant": {**profile.as_dict(), "name": plant},
             "runs": len(rows),
             "jobs": jobs,
             "wall_s": result.wall_s,

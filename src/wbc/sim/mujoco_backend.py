@@ -48,6 +48,7 @@ from wbc import kernels
 from wbc.exceptions import ModelError, WbcError
 from wbc.model.robot import SIDES, RobotModel
 from wbc.sim.interface import RobotState
+from wbc.sim.plant import PlantProfile, force_bias, lag_gain, perturb_bodies
 from wbc.validation import real
 
 __all__ = [
@@ -213,8 +214,12 @@ def _view_or_index(array: np.ndarray, index: np.ndarray) -> np.ndarray | None:
 class MujocoRobot:
     """A simulated robot implementing `wbc.sim.interface.RobotInterface`.
 
-    ``friction``: floor sliding friction; ``force_noise_std`` [N] and ``encoder_noise_std``
-    [rad]: Gaussian noise on each force reading and encoder angle, from ``seed``;
+    ``friction``: floor sliding friction; ``plant``: how the simulated robot departs from the
+    ideal plant (`wbc.sim.plant.PlantProfile`; None: ideal): model error applied to the
+    simulated bodies before compiling (from ``model_error_seed``, default ``seed``), command
+    delay, encoder quantisation, force lag, bias and noise; ``force_noise_std`` [N] and
+    ``encoder_noise_std`` [rad]: Gaussian noise on each force reading and encoder angle, from
+    ``seed``, added to the profile's (independent: the force noise stds add in quadrature);
     ``physics_dt`` ≤ 1 ms: the physics step [s]; ``control_dt``: the control period [s], a
     whole multiple of ``physics_dt``. Starts at the keyframe ``robot.default_posture`` if the
     model has it (else the model's first keyframe): call `settle` before measuring anything.
@@ -224,7 +229,8 @@ class MujocoRobot:
 
     Per tick the sensors are read once into preallocated buffers (through views into
     ``mjData``, built once) and `read` hands out copies of them, so a `RobotState` is the
-    caller's to keep or modify.
+    caller's to keep or modify. Ground truth (`true_forces`, `com_world`, ...) is the simulated
+    robot's, without the profile's sensor errors.
     """
 
     def __init__(
@@ -238,6 +244,8 @@ class MujocoRobot:
         physics_dt: float = 0.001,
         control_dt: float = 0.001,
         jit: bool | None = None,
+        plant: PlantProfile | None = None,
+        model_error_seed: int | None = None,
     ) -> None:
         friction = real(friction, "friction", SimulationError, minimum=0.0, strict=True)
         physics_dt = real(physics_dt, "physics_dt", SimulationError)
@@ -245,6 +253,12 @@ class MujocoRobot:
         self._force_noise = real(force_noise_std, "force_noise_std", SimulationError, minimum=0.0, unit="N")
         self._encoder_noise = real(encoder_noise_std, "encoder_noise_std", SimulationError, minimum=0.0,
                                    unit="rad")
+        if plant is None:
+            plant = PlantProfile.ideal()
+        elif not isinstance(plant, PlantProfile):
+            raise SimulationError(f"plant must be a wbc.sim.plant.PlantProfile, got {plant!r:.60}")
+        self.plant = plant
+        self._force_noise = math.hypot(self._force_noise, plant.force_noise_std)
         if not 0 < physics_dt <= 0.001 + 1e-12:
             raise SimulationError(f"physics_dt must be in (0, 0.001] s, got {physics_dt}")
         n_sub = round(control_dt / physics_dt)
@@ -256,6 +270,9 @@ class MujocoRobot:
         self.seed = int(seed)
         self.friction = friction
         self.spec = build_scene(robot, friction)
+        self.model_error_seed = int(seed if model_error_seed is None else model_error_seed)
+        #: per body, the model error applied to the simulated robot (empty: none)
+        self.model_changes = perturb_bodies(self.spec, plant.model_error, self.model_error_seed)
         try:
             self.model: mujoco.MjModel = self.spec.compile()
         except Exception as exc:
@@ -355,6 +372,22 @@ class MujocoRobot:
             scale += [self._force_noise] * self._n_pads
         self._noise_scale = np.array(scale)
         self._noise = np.zeros(len(scale)) if scale else None
+        plant = self.plant
+        self._delay = plant.command_delay
+        self._fifo = np.zeros((self._delay, n))  # the commands on their way to the servos
+        self._fifo_head = 0
+        self._fifo_filled = 0
+        self._pending = np.zeros(n)
+        self._identity = np.arange(n)
+        self._quantum = plant.encoder_resolution
+        self._lag_a = lag_gain(plant.force_lag, self._dt)
+        self._lag_y = np.zeros(self._n_pads)
+        self._lag_tmp = np.zeros(self._n_pads)
+        self._lag_started = False
+        self._bias = force_bias(plant.force_bias_std, self._n_pads, self.seed)
+        self._has_bias = plant.force_bias_std > 0
+        # a lagged reading depends on every tick's force, so it is sampled after every step
+        self._eager = self._lag_a < 1.0
 
     def _imu_sensor(self, kind: mujoco.mjtSensor) -> slice | None:
         m = self.model
@@ -432,7 +465,20 @@ class MujocoRobot:
             np.copyto(q, self._qpos_view)
         else:
             np.take(d.qpos, self._qadr, out=q)
-        self._pad_forces(self._flat)
+        flat = self._flat
+        self._pad_forces(flat)
+        if self._lag_a < 1.0:
+            y = self._lag_y
+            if self._lag_started:
+                np.subtract(flat, y, out=self._lag_tmp)
+                self._lag_tmp *= self._lag_a
+                y += self._lag_tmp
+            else:  # the first reading after a reset: the sensor starts settled
+                np.copyto(y, flat)
+                self._lag_started = True
+            np.copyto(flat, y)
+        if self._has_bias:
+            flat += self._bias
         noise = self._noise
         if noise is not None:
             # one draw, encoders then pads: the same stream as one draw per vector and per foot
@@ -442,7 +488,11 @@ class MujocoRobot:
             if k:
                 q += noise[:k]
             if k < noise.size:
-                self._flat += noise[k:]
+                flat += noise[k:]
+        if self._quantum > 0.0:  # the encoder counts whole steps (after the encoder noise)
+            q /= self._quantum
+            np.rint(q, out=q)
+            q *= self._quantum
         if self._qvel_view is not None:
             np.copyto(self._dq, self._qvel_view)
         else:
@@ -455,7 +505,14 @@ class MujocoRobot:
         self._fresh = True
 
     def command(self, q_ref: ArrayLike) -> None:
-        """Joint position references [rad], shape (n,); outside the range they are clipped."""
+        """Joint position references [rad], shape (n,); outside the range they are clipped.
+
+        With the plant's command delay d > 0 the reference reaches the servos d ticks later
+        (a FIFO; until it fills the servos hold what they held); it is checked and clipped now.
+        """
+        if self._delay:
+            self._command_delayed(q_ref)
+            return
         if (
             self._jit and type(q_ref) is np.ndarray and q_ref.dtype == np.float64
             and q_ref.shape == self._q.shape
@@ -473,6 +530,36 @@ class MujocoRobot:
             self._clipped_per_joint += out_mask
         self.data.ctrl[self._act] = np.clip(q, self._ctrl_lo, self._ctrl_hi)
 
+    def _command_delayed(self, q_ref: ArrayLike) -> None:
+        """`command` through the FIFO of the command delay: clip into ``_pending``, then send
+        the oldest queued reference to the servos once the FIFO is full."""
+        pending = self._pending
+        out = -1
+        if (
+            self._jit and type(q_ref) is np.ndarray and q_ref.dtype == np.float64
+            and q_ref.shape == pending.shape
+        ):
+            out = kernels.command_clip(q_ref, self._ctrl_lo, self._ctrl_hi, _CLIP_TOL, pending,
+                                       self._identity, self._clipped_per_joint)
+        if out < 0:
+            q = self.robot.check_q(q_ref, "q_ref")
+            out_mask = (q < self._ctrl_lo - _CLIP_TOL) | (q > self._ctrl_hi + _CLIP_TOL)
+            out = int(np.count_nonzero(out_mask))
+            self._clipped_per_joint += out_mask
+            np.clip(q, self._ctrl_lo, self._ctrl_hi, out=pending)
+        if out:
+            self._clipped_commands += 1
+        slot = self._fifo[self._fifo_head]
+        if self._fifo_filled == self._delay:  # the oldest reference reaches the servos now
+            if self._ctrl_view is not None:
+                np.copyto(self._ctrl_view, slot)
+            else:
+                self.data.ctrl[self._act] = slot
+        else:
+            self._fifo_filled += 1
+        np.copyto(slot, pending)
+        self._fifo_head = (self._fifo_head + 1) % self._delay
+
     def step(self) -> None:
         """Advance one control period (``n_substeps`` physics steps), applying due pushes."""
         m, d = self.model, self.data
@@ -484,6 +571,8 @@ class MujocoRobot:
                     self._apply_pushes()
                 mujoco.mj_step(m, d)
         self._fresh = False
+        if self._eager:
+            self._sample()
 
     # --- scenario helpers -------------------------------------------------------------------
     def reset(self, posture: str | None = "stance") -> None:
@@ -517,6 +606,9 @@ class MujocoRobot:
         self._clipped_per_joint = np.zeros(self.robot.n, dtype=int)
         self._rng = np.random.default_rng(self.seed)
         self._fresh = False
+        self._fifo_head = 0
+        self._fifo_filled = 0
+        self._lag_started = False
         self.initial_torso_height = self.torso_height()
 
     def posture(self) -> np.ndarray:

@@ -26,3 +26,22 @@ default_posture: stance          # a keyframe of hoap3.xml
 # the position actuators of hoap3.xml (a test checks it); on the real robot they are identified.
 servo_stiffness: {default: 50.0, neck_yaw: 5.0, neck_pitch: 5.0, neck_roll: 5.0,
                   l_wrist_yaw: 5.0, l_gripper: 5.0, r_wrist_yaw: 5.0, r_gripper: 5.0}
+# How the simulated HOAP-3 departs from the ideal plant (wbc.sim.plant.PlantProfile; used by the
+# simulation only, never by the controller). A configuration without this section simulates the
+# ideal plant (no delay, exact sensors, the controller's own model). See docs/model.md.
+plant:
+  # [ticks] ASSUMPTION: one 1 ms tick to compute the command, one to send it to the servo boards.
+  command_delay: 2
+  # [rad] the manual's 209 encoder pulses per degree: pi/180/209 (RMS quantisation error 2.4e-5 rad).
+  encoder_resolution: 8.350857665044639e-05
+  # [N] per channel, ASSUMPTION: ~3 % of the ~10.8 N each of the 8 sensors carries at the stance.
+  force_noise_std: 0.3
+  # [s] ASSUMPTION: the load cells' amplifier and anti-alias filter as a first-order lag with an
+  # 80 Hz cut-off (tau = 1/(2 pi 80 Hz) = 2 ms), below the 500 Hz Nyquist rate of the 1 kHz loop.
+  force_lag: 0.002
+  # [N] per channel, drawn once per run, ASSUMPTION: what is left of the zero-offset calibration
+  # done with the foot in the air (drift, the sole's preload): ~2 % of a sensor's stance load.
+  force_bias_std: 0.2
+  # [fraction] ASSUMPTION: link masses within +-5 % and CoMs within 5 % of their offset (at least
+  # 0.5 mm) of the manual's mass sheet, inertia scaled with the mass (definition: wbc.sim.plant).
+  model_error: 0.05
