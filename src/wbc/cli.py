@@ -231,6 +231,21 @@ def format_summary(summary: dict, out) -> str:
             f"  push {summary['push_impulse_ns']:.2f} N s at {summary['push_direction_deg']:g} deg: "
             f"ZMP recovery {'n/a' if rec is None else f'{rec:.3f} s'}"
         )
+    if summary.get("oscillating"):
+        std = summary["zmp_std_last_s_m"]
+        worst = max((v for side in std.values() for v in side if v == v), default=float("nan"))
+        lines.append(f"  OSCILLATING over the last second (a limit cycle): ZMP std up to "
+                     f"{1000 * worst:.1f} mm, load difference {summary['load_diff_ptp_last_s_n']:.1f} N "
+                     "peak to peak; counted as not survived")
+    missed = [k for k, v in (summary.get("targets") or {}).items() if not v["met"]]
+    if missed:
+        lines.append("  targets missed: " + ", ".join(
+            f"{k} {summary['targets'][k]['value']:.4g} > {summary['targets'][k]['target']:g}"
+            for k in missed))
+    lifted = {s: v for s, v in (summary.get("lift_off") or {}).items() if v["total_s"] > 0}
+    if lifted:
+        lines.append("  foot lift-off in double support: " + ", ".join(
+            f"{s} {v['total_s']:.3f} s (longest {v['longest_s']:.3f} s)" for s, v in lifted.items()))
     if summary.get("periodicity_rad") is not None:
         lines.append(f"  periodicity (max |q(t) - q(t-T)| over the last cycle): "
                      f"{summary['periodicity_rad']:.2e} rad")

@@ -15,11 +15,13 @@ from wbc import kernels
 from wbc.controller import SquatReference, paper_stack
 from wbc.controller.safety import SafetySupervisor
 from wbc.model import load_robot
+from wbc.scenarios import metrics
 from wbc.scenarios.log import RunLog
 from wbc.scenarios.progress import Progress
 from wbc.scenarios.scenario import Scenario
 
 #: the weighted ZMP error must stay below this after a push for the robot to have "recovered"
+#: (``zmp_recovery_weighted_s``; ``zmp_recovery_time_s`` judges each foot, `metrics`)
 ZMP_RECOVERY_BAND = 0.01
 _PROGRESS_EVERY = 50  # ticks between progress-line updates
 
@@ -110,6 +112,8 @@ def run_scenario(
     com_err = np.zeros(ticks)
     feet_pos = np.zeros(ticks)
     feet_ori = np.zeros(ticks)
+    zmp_feet = np.full((ticks, 4), np.nan)  # each foot's ZMP in its sole frame [m], NaN: not valid
+    loads = np.zeros((ticks, 2))  # true load of each foot [N]
     nan_commands = 0
     limit_violations = 0
     fall_time: float | None = None
@@ -174,6 +178,13 @@ def run_scenario(
         e = feet_task.error
         feet_pos[k] = sqrt(e[:3].dot(e[:3]))
         feet_ori[k] = sqrt(e[3:].dot(e[3:]))
+        if zmp is not None:
+            zf = zmp_feet[k]
+            if zmp.left_valid:
+                zf[0:2] = zmp.zmp_left
+            if zmp.right_valid:
+                zf[2:4] = zmp.zmp_right
+        loads[k] = sim.foot_loads()
         if k % log_every == 0:
             row = log.row()
             row[0] = t
@@ -237,9 +248,9 @@ def run_scenario(
     )
     summary.update(_safety_summary(supervisor, bot, ctrl_us[:done], tick_us[:done]))
     summary["plant"] = _plant_summary(scenario, plant_profile, sim)
-    # a run the supervisor stopped (safe state: the task controller gave up) did not survive,
-    # even when the robot, holding its last command, had not fallen yet when the run ended
-    summary["survived"] = not summary["fell"] and summary["safe_state"] is None
+    summary.update(_metrics_summary(scenario, summary, times[:done], dt, zmp_feet[:done],
+                                    loads[:done], robot.total_mass * metrics.GRAVITY))
+    summary["survived"] = _survived(summary)
     if series is not None:
         series.update(log=log, time=times[:done], tick_us=tick_us[:done], zmp_err=zmp_err[:done])
     if out is not None:
@@ -280,6 +291,41 @@ SAFE_STATE_WATCH = 1.0
 _WARMUP_TICKS = 10
 """Ticks left out of the real-time factor: the first ones compile numba's kernels on a fresh
 install (≈ 10 s, then cached on disk), which says nothing about the loop's speed."""
+
+
+def _survived(summary: dict[str, Any]) -> bool:
+    """Not fallen, not stopped by the supervisor (safe state: the task controller gave up, even
+    if the robot, holding its last command, still stood when the run ended), and not ending in
+    a sustained limit cycle (``oscillating``)."""
+    return bool(not summary["fell"] and summary.get("safe_state") is None
+                and not summary.get("oscillating", False))
+
+
+def _metrics_summary(
+    sc: Scenario, summary: dict[str, Any], t: np.ndarray, dt: float, zmp_feet: np.ndarray,
+    loads: np.ndarray, weight: float,
+) -> dict[str, Any]:
+    """Limit cycle, per-foot ZMP recovery, tracking targets and lift-off (`metrics`)."""
+    zl, zr = zmp_feet[:, 0:2], zmp_feet[:, 2:4]
+    osc = metrics.oscillation(t, zl, zr, loads[:, 0], loads[:, 1], weight, dt)
+    targets = metrics.tracking_targets(summary["feet_pos_err_max_m"],
+                                       summary["feet_ori_err_max_rad"], summary["com_err_rms_m"])
+    out: dict[str, Any] = {
+        "oscillating": osc.oscillating,
+        "zmp_std_last_s_m": {"left": list(osc.zmp_std_left), "right": list(osc.zmp_std_right)},
+        "load_diff_ptp_last_s_n": osc.load_ptp,
+        "targets": targets,
+        "targets_met": all(v["met"] for v in targets.values()),
+        "lift_off": {
+            side: metrics.lift_off(loads[:, i], weight, dt)._asdict()
+            for i, side in enumerate(("left", "right"))
+        },
+    }
+    if sc.push.force > 0:
+        end = sc.push.at + sc.push.duration
+        out["zmp_recovery_time_s"] = (None if summary["fell"] else
+                                      metrics.zmp_recovery_time(t, zl, zr, end, dt))
+    return out
 
 
 def _plant_summary(sc: Scenario, profile: Any, sim: Any) -> dict[str, Any]:
@@ -375,7 +421,7 @@ def _summary(
             push_direction_deg=sc.push.direction,
             push_duration_s=sc.push.duration,
             push_impulse_ns=sc.push.impulse,
-            zmp_recovery_time_s=recovery,
+            zmp_recovery_weighted_s=recovery,
             zmp_err_peak_after_push_m=_max(zmp_err[t >= sc.push.at]),
         )
     if sc.kind == "squat":

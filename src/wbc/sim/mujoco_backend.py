@@ -360,6 +360,8 @@ class MujocoRobot:
         self._dq = np.zeros(n)
         self._flat = np.zeros(self._n_pads)
         self._sides = tuple((side, self._flat[sl]) for side, sl in self._side_slices.items())
+        self._truth = np.zeros(self._n_pads)
+        self._truth_sides = tuple((side, self._truth[sl]) for side, sl in self._side_slices.items())
         self._gyro = np.zeros(3)
         self._accel = np.zeros(3)
         self._t = 0.0
@@ -710,6 +712,13 @@ class MujocoRobot:
         flat = np.zeros(self._n_pads)
         self._pad_forces(flat)
         return self._split(flat)
+
+    def foot_loads(self) -> tuple[float, float]:
+        """Noise-free total normal force [N] on the left and the right sole (ground truth)."""
+        flat = self._truth
+        self._pad_forces(flat)
+        (_, fl), (_, fr) = self._truth_sides
+        return float(fl.sum()), float(fr.sum())
 
     def pad_penetration(self) -> dict[str, np.ndarray]:
         """Depth of each pad into the floor [m] (≥ 0; 0 when it does not touch), sensor order."""

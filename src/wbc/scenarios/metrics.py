@@ -1,0 +1,176 @@
+"""Honest measures of a run: limit cycles, per-foot ZMP recovery, tracking targets, lift-off.
+
+Pure functions of per-tick arrays (time [s], each foot's ZMP in its own sole frame [m] with NaN
+where the foot's ZMP is not valid, each foot's load [N]), so that they are tested on synthetic
+logs; `wbc.scenarios.runner` feeds them the arrays of a run. The thresholds are the module
+constants below.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+__all__ = [
+    "COM_RMS_TARGET",
+    "FEET_ORI_TARGET",
+    "FEET_POS_TARGET",
+    "GRAVITY",
+    "LIFT_OFF_LOAD",
+    "OSCILLATION_LOAD_PTP",
+    "OSCILLATION_WINDOW",
+    "OSCILLATION_ZMP_STD",
+    "RECOVERY_BAND",
+    "RECOVERY_END_MARGIN",
+    "LiftOff",
+    "Oscillation",
+    "lift_off",
+    "oscillation",
+    "tracking_targets",
+    "zmp_recovery_time",
+]
+
+GRAVITY = 9.81
+"""[m/s²] the body weight of the thresholds is the model's total mass × this."""
+
+OSCILLATION_WINDOW = 1.0
+"""[s] a limit cycle is looked for over this last stretch of a run (all of a shorter run)."""
+OSCILLATION_ZMP_STD = 0.003
+"""[m] oscillating when either foot's ZMP (x or y, valid samples) has a larger std over the
+window: a quiet stance stays well under 1 mm, a rocking one reaches 10–20 mm."""
+OSCILLATION_LOAD_PTP = 0.20
+"""[fraction of the body weight] oscillating when W_left − W_right swings peak to peak by more
+than this over the window: the weight rocks from foot to foot."""
+
+RECOVERY_BAND = 0.01
+"""[m] after a push, each foot's ZMP must be back within this distance of its sole centre."""
+RECOVERY_END_MARGIN = 0.2
+"""[s] a return within this last stretch of the run is not a recovery (it may not last)."""
+
+FEET_POS_TARGET = 0.001
+"""[m] target on the max relative feet position error (the feet must not slide or lift)."""
+FEET_ORI_TARGET = 0.01
+"""[rad] target on the max relative feet orientation error."""
+COM_RMS_TARGET = 0.005
+"""[m] target on the CoM tracking error RMS (set for the squat; held for every scenario)."""
+
+LIFT_OFF_LOAD = 0.05
+"""[fraction of the body weight] a foot whose load is below this, in double support, lifted."""
+
+
+class Oscillation(NamedTuple):
+    """The limit-cycle check over the last `OSCILLATION_WINDOW`.
+
+    oscillating; zmp_std_left / zmp_std_right: (x, y) std [m] of each foot's valid ZMP (NaN
+    without 2 valid samples); load_ptp: peak-to-peak of W_left − W_right [N]; window_s: the
+    stretch judged [s].
+    """
+
+    oscillating: bool
+    zmp_std_left: tuple[float, float]
+    zmp_std_right: tuple[float, float]
+    load_ptp: float
+    window_s: float
+
+
+class LiftOff(NamedTuple):
+    """How long a foot carried less than `LIFT_OFF_LOAD` of the weight while it should not.
+
+    total_s: all such time [s]; longest_s: the longest unbroken stretch [s].
+    """
+
+    total_s: float
+    longest_s: float
+
+
+def _std_xy(zmp: np.ndarray) -> tuple[float, float]:
+    ok = np.all(np.isfinite(zmp), axis=1)
+    if np.count_nonzero(ok) < 2:
+        return (float("nan"), float("nan"))
+    s = np.std(zmp[ok], axis=0)
+    return (float(s[0]), float(s[1]))
+
+
+def oscillation(
+    t: np.ndarray,
+    zmp_left: np.ndarray,
+    zmp_right: np.ndarray,
+    w_left: np.ndarray,
+    w_right: np.ndarray,
+    weight: float,
+    dt: float,
+) -> Oscillation:
+    """Is the run rocking at its end? (a sustained limit cycle over the last second)
+
+    ``t`` (k,) [s] tick times; ``zmp_*`` (k, 2) [m], NaN where not valid; ``w_*`` (k,) [N];
+    ``weight`` [N] the body weight; ``dt`` [s] the tick. Oscillating when either foot's ZMP std
+    (x or y) > `OSCILLATION_ZMP_STD` or the load difference's peak-to-peak >
+    `OSCILLATION_LOAD_PTP` × weight.
+    """
+    t = np.asarray(t, dtype=float)
+    if t.size == 0:
+        return Oscillation(False, (float("nan"),) * 2, (float("nan"),) * 2, float("nan"), 0.0)
+    end = float(t[-1]) + dt
+    sel = t >= end - OSCILLATION_WINDOW - 1e-9
+    std_l = _std_xy(np.asarray(zmp_left, dtype=float)[sel])
+    std_r = _std_xy(np.asarray(zmp_right, dtype=float)[sel])
+    diff = (np.asarray(w_left, dtype=float) - np.asarray(w_right, dtype=float))[sel]
+    diff = diff[np.isfinite(diff)]
+    ptp = float(np.ptp(diff)) if diff.size else float("nan")
+    rocking = any(s > OSCILLATION_ZMP_STD for s in (*std_l, *std_r)) or ptp > OSCILLATION_LOAD_PTP * weight
+    window = float(min(OSCILLATION_WINDOW, end - float(t[0])))
+    return Oscillation(bool(rocking), std_l, std_r, ptp, window)
+
+
+def zmp_recovery_time(
+    t: np.ndarray, zmp_left: np.ndarray, zmp_right: np.ndarray, push_end: float, dt: float
+) -> float | None:
+    """Time [s] from the end of a push until both feet's ZMP are back for good.
+
+    Back: both feet's ZMP valid (in double support an unloaded foot is not back) and within
+    `RECOVERY_BAND` of their sole centres, from then to the end of the run. None (no recovery)
+    when the last sample outside lies within the final `RECOVERY_END_MARGIN` of the run (the
+    run ended before the return was shown to last); 0.0 when no sample after the push is out.
+    """
+    t = np.asarray(t, dtype=float)
+    if t.size == 0:
+        return None
+    with np.errstate(invalid="ignore"):
+        d_l = np.hypot(*np.asarray(zmp_left, dtype=float).T)
+        d_r = np.hypot(*np.asarray(zmp_right, dtype=float).T)
+        inside = (d_l <= RECOVERY_BAND) & (d_r <= RECOVERY_BAND)  # NaN (not valid) is outside
+    outside = (t >= push_end - 1e-9) & ~inside
+    if not np.any(outside):
+        return 0.0
+    back = float(t[np.flatnonzero(outside)[-1]]) + dt
+    if float(t[-1]) + dt - back < RECOVERY_END_MARGIN - 1e-9:
+        return None
+    return back - push_end
+
+
+def lift_off(w: np.ndarray, weight: float, dt: float, expected: np.ndarray | None = None) -> LiftOff:
+    """Time a foot's load ``w`` [N] (per tick) was below `LIFT_OFF_LOAD` × ``weight`` while
+    ``expected`` (per tick, default always) says it should be in contact."""
+    w = np.asarray(w, dtype=float)
+    low = ~(w >= LIFT_OFF_LOAD * weight)  # NaN counts as lifted
+    if expected is not None:
+        low &= np.asarray(expected, dtype=bool)
+    if not np.any(low):
+        return LiftOff(0.0, 0.0)
+    edges = np.diff(np.concatenate([[0], low.astype(np.int8), [0]]))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return LiftOff(float(np.count_nonzero(low) * dt), float(np.max(stops - starts) * dt))
+
+
+def tracking_targets(feet_pos_max: float, feet_ori_max: float, com_rms: float) -> dict[str, Any]:
+    """The run's tracking errors against the stated targets: {name: {value, target, met}}
+    (a NaN value does not meet its target)."""
+    out = {}
+    for name, value, target in (
+        ("feet_pos_err_max_m", feet_pos_max, FEET_POS_TARGET),
+        ("feet_ori_err_max_rad", feet_ori_max, FEET_ORI_TARGET),
+        ("com_err_rms_m", com_rms, COM_RMS_TARGET),
+    ):
+        out[name] = {"value": float(value), "target": target, "met": bool(value <= target)}
+    return out
