@@ -70,6 +70,27 @@ def test_a_rocking_that_stopped_before_the_last_second_is_not_oscillating():
     assert not m.oscillation(t, zl, zr, wl, wr, WEIGHT, DT).oscillating
 
 
+def test_a_decaying_transient_is_not_a_limit_cycle_a_growing_one_is():
+    t, zl, zr, wl, wr = _log()
+    s = np.sin(2 * math.pi * 3 * t)
+    zl[:, 0] = 0.02 * np.exp(-(t - 2.0).clip(0) / 0.2) * s  # dies with tau 0.2 s in the window
+    osc = m.oscillation(t, zl, zr, wl, wr, WEIGHT, DT)
+    assert osc.zmp_std_left[0] > m.OSCILLATION_ZMP_STD and not osc.oscillating
+    zl[:, 0] = 0.01 * np.exp((t - 3.0) / 0.35) * s  # grows: 0.6 mm at 2 s, 10 mm at the end
+    assert m.oscillation(t, zl, zr, wl, wr, WEIGHT, DT).oscillating
+
+
+def test_the_window_starts_after_a_push_and_a_short_one_is_not_judged():
+    t, zl, zr, wl, wr = _log()
+    zl[:, 0] = np.where((t >= 2.0) & (t < 2.3), 0.02 * np.sin(2 * math.pi * 10 * t), 0.0)
+    assert m.oscillation(t, zl, zr, wl, wr, WEIGHT, DT).oscillating is False  # dies in the window
+    zl[:, 0] = np.where(t >= 2.0, 0.02 * np.sin(2 * math.pi * 3 * t), 0.0)
+    osc = m.oscillation(t, zl, zr, wl, wr, WEIGHT, DT, start=2.6)  # 0.4 s left: not judged
+    assert not osc.oscillating and osc.window_s == pytest.approx(0.4, abs=DT)
+    osc = m.oscillation(t, zl, zr, wl, wr, WEIGHT, DT, start=2.2)
+    assert osc.oscillating and osc.window_s == pytest.approx(0.8, abs=DT)
+
+
 def test_quiet_log_is_not_oscillating_and_survives():
     rng = np.random.default_rng(0)
     t, zl, zr, wl, wr = _log()

@@ -8,6 +8,7 @@ constants below.
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -18,7 +19,10 @@ __all__ = [
     "FEET_POS_TARGET",
     "GRAVITY",
     "LIFT_OFF_LOAD",
+    "OSCILLATION_AFTER_PUSH",
+    "OSCILLATION_DECAY",
     "OSCILLATION_LOAD_PTP",
+    "OSCILLATION_MIN_WINDOW",
     "OSCILLATION_WINDOW",
     "OSCILLATION_ZMP_STD",
     "RECOVERY_BAND",
@@ -43,6 +47,14 @@ OSCILLATION_LOAD_PTP = 0.20
 """[fraction of the body weight] oscillating when W_left − W_right swings peak to peak by more
 than this over the window: the weight rocks from foot to foot."""
 
+OSCILLATION_AFTER_PUSH = 0.5
+"""[s] after a push ends, this long is recovery, not a limit cycle: the window starts later."""
+OSCILLATION_DECAY = 0.5
+"""A rocking whose second half-window is below this fraction of its first (its excess over the
+thresholds) is decaying (a time constant under ≈ 0.7 s): not sustained."""
+OSCILLATION_MIN_WINDOW = 0.5
+"""[s] a shorter window (a run ending soon after a push) is not judged: not oscillating."""
+
 RECOVERY_BAND = 0.01
 """[m] after a push, each foot's ZMP must be back within this distance of its sole centre."""
 RECOVERY_END_MARGIN = 0.2
@@ -60,11 +72,11 @@ LIFT_OFF_LOAD = 0.05
 
 
 class Oscillation(NamedTuple):
-    """The limit-cycle check over the last `OSCILLATION_WINDOW`.
+    """The limit-cycle check over the last `OSCILLATION_WINDOW` (see `oscillation`).
 
-    oscillating; zmp_std_left / zmp_std_right: (x, y) std [m] of each foot's valid ZMP (NaN
-    without 2 valid samples); load_ptp: peak-to-peak of W_left − W_right [N]; window_s: the
-    stretch judged [s].
+    oscillating; zmp_std_left / zmp_std_right: (x, y) std [m] of each foot's valid ZMP over the
+    window (NaN without 2 valid samples, or when not judged); load_ptp: peak to peak of
+    W_left − W_right [N]; window_s: the stretch judged [s].
     """
 
     oscillating: bool
@@ -92,6 +104,17 @@ def _std_xy(zmp: np.ndarray) -> tuple[float, float]:
     return (float(s[0]), float(s[1]))
 
 
+def _score(zl: np.ndarray, zr: np.ndarray, diff: np.ndarray, weight: float
+           ) -> tuple[float, tuple[float, float], tuple[float, float], float]:
+    """How far past the thresholds (> 1: rocking), with the ZMP stds and the load peak to peak."""
+    std_l, std_r = _std_xy(zl), _std_xy(zr)
+    diff = diff[np.isfinite(diff)]
+    ptp = float(np.ptp(diff)) if diff.size else float("nan")
+    ratios = [v / OSCILLATION_ZMP_STD for v in (*std_l, *std_r)] + [ptp / (OSCILLATION_LOAD_PTP * weight)]
+    ratios = [r for r in ratios if r == r]
+    return (max(ratios) if ratios else 0.0), std_l, std_r, ptp
+
+
 def oscillation(
     t: np.ndarray,
     zmp_left: np.ndarray,
@@ -100,27 +123,38 @@ def oscillation(
     w_right: np.ndarray,
     weight: float,
     dt: float,
+    start: float | None = None,
 ) -> Oscillation:
-    """Is the run rocking at its end? (a sustained limit cycle over the last second)
+    """Does the run end in a sustained limit cycle?
 
     ``t`` (k,) [s] tick times; ``zmp_*`` (k, 2) [m], NaN where not valid; ``w_*`` (k,) [N];
-    ``weight`` [N] the body weight; ``dt`` [s] the tick. Oscillating when either foot's ZMP std
-    (x or y) > `OSCILLATION_ZMP_STD` or the load difference's peak-to-peak >
-    `OSCILLATION_LOAD_PTP` × weight.
+    ``weight`` [N] the body weight; ``dt`` [s] the tick; ``start`` [s]: the window never begins
+    before it (the runner passes a push's end + `OSCILLATION_AFTER_PUSH`: a push and the
+    recovery from it are no limit cycle). Over the last `OSCILLATION_WINDOW`: rocking when
+    either foot's ZMP std (x or y) > `OSCILLATION_ZMP_STD` or the load difference's peak to
+    peak > `OSCILLATION_LOAD_PTP` × weight; sustained when the window's second half rocks and
+    has not decayed below `OSCILLATION_DECAY` of the first half's excess (a dying transient is
+    no limit cycle; a growing one is). A window shorter than `OSCILLATION_MIN_WINDOW` is not
+    judged (False).
     """
     t = np.asarray(t, dtype=float)
+    nan2 = (float("nan"), float("nan"))
     if t.size == 0:
-        return Oscillation(False, (float("nan"),) * 2, (float("nan"),) * 2, float("nan"), 0.0)
+        return Oscillation(False, nan2, nan2, float("nan"), 0.0)
     end = float(t[-1]) + dt
-    sel = t >= end - OSCILLATION_WINDOW - 1e-9
-    std_l = _std_xy(np.asarray(zmp_left, dtype=float)[sel])
-    std_r = _std_xy(np.asarray(zmp_right, dtype=float)[sel])
+    begin = max(end - OSCILLATION_WINDOW, float(t[0]), -math.inf if start is None else start)
+    sel = t >= begin - 1e-9
+    if end - begin < OSCILLATION_MIN_WINDOW - 1e-9 or np.count_nonzero(sel) < 4:
+        return Oscillation(False, nan2, nan2, float("nan"), max(end - begin, 0.0))
+    zl = np.asarray(zmp_left, dtype=float)[sel]
+    zr = np.asarray(zmp_right, dtype=float)[sel]
     diff = (np.asarray(w_left, dtype=float) - np.asarray(w_right, dtype=float))[sel]
-    diff = diff[np.isfinite(diff)]
-    ptp = float(np.ptp(diff)) if diff.size else float("nan")
-    rocking = any(s > OSCILLATION_ZMP_STD for s in (*std_l, *std_r)) or ptp > OSCILLATION_LOAD_PTP * weight
-    window = float(min(OSCILLATION_WINDOW, end - float(t[0])))
-    return Oscillation(bool(rocking), std_l, std_r, ptp, window)
+    _, std_l, std_r, ptp = _score(zl, zr, diff, weight)
+    h = zl.shape[0] // 2
+    first = _score(zl[:h], zr[:h], diff[:h], weight)[0]
+    second = _score(zl[h:], zr[h:], diff[h:], weight)[0]
+    sustained = second > 1.0 and second >= OSCILLATION_DECAY * first
+    return Oscillation(bool(sustained), std_l, std_r, ptp, end - begin)
 
 
 def zmp_recovery_time(

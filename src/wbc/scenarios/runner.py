@@ -307,13 +307,16 @@ def _metrics_summary(
 ) -> dict[str, Any]:
     """Limit cycle, per-foot ZMP recovery, tracking targets and lift-off (`metrics`)."""
     zl, zr = zmp_feet[:, 0:2], zmp_feet[:, 2:4]
-    osc = metrics.oscillation(t, zl, zr, loads[:, 0], loads[:, 1], weight, dt)
+    start = (sc.push.at + sc.push.duration + metrics.OSCILLATION_AFTER_PUSH
+             if sc.push.force > 0 else None)
+    osc = metrics.oscillation(t, zl, zr, loads[:, 0], loads[:, 1], weight, dt, start=start)
     targets = metrics.tracking_targets(summary["feet_pos_err_max_m"],
                                        summary["feet_ori_err_max_rad"], summary["com_err_rms_m"])
     out: dict[str, Any] = {
         "oscillating": osc.oscillating,
         "zmp_std_last_s_m": {"left": list(osc.zmp_std_left), "right": list(osc.zmp_std_right)},
         "load_diff_ptp_last_s_n": osc.load_ptp,
+        "oscillation_window_s": osc.window_s,
         "targets": targets,
         "targets_met": all(v["met"] for v in targets.values()),
         "lift_off": {

@@ -169,7 +169,7 @@ def run_case(case: PushCase) -> dict[str, Any]:
         "force_n": round(case.force, 6),
         "impulse_ns": round(case.impulse, 6),
         "zmp": case.zmp,
-        "fell": not s["survived"],  # a fall, or the supervisor's safe state
+        "fell": not s["survived"],  # a fall, the supervisor's safe state, or a limit cycle
         "fall_time_s": s["fall_time_s"],
         "recovery_time_s": s.get("zmp_recovery_time_s"),
         "peak_zmp_err_m": s.get("zmp_err_peak_after_push_m"),
