@@ -341,3 +341,19 @@ def test_run_summary_names_the_applied_plant():
     assert p["overrides"] == ["model_error"] and "command delay 2 ticks" in p["description"]
     s = run_scenario(Scenario(duration=0.05, settle=0.0), progress=False, figures=False)
     assert s["plant"]["name"] == "ideal" and s["plant"]["model_error_seed"] is None
+
+
+def test_compiled_sensor_errors_match_the_numpy_path_bit_for_bit(robot):
+    profile = PlantProfile.from_robot(robot)
+    kw = {"plant": profile, "seed": 2, "encoder_noise_std": 1e-4, "force_noise_std": 0.1}
+    fast, ref = MujocoRobot(robot, jit=True, **kw), MujocoRobot(robot, jit=False, **kw)
+    assert fast._plant_kernel and not ref._plant_kernel
+    q = fast.posture()
+    for k in range(40):
+        cmd = q + 0.01 * math.sin(0.2 * k)
+        for sim in (fast, ref):
+            sim.command(cmd)
+            sim.step()
+        a, b = fast.read(), ref.read()
+        np.testing.assert_array_equal(a.q, b.q)
+        np.testing.assert_array_equal(_flat(a.forces), _flat(b.forces))

@@ -48,7 +48,7 @@ from wbc import kernels
 from wbc.exceptions import ModelError, WbcError
 from wbc.model.robot import SIDES, RobotModel
 from wbc.sim.interface import RobotState
-from wbc.sim.plant import PlantProfile, force_bias, lag_gain, perturb_bodies
+from wbc.sim.plant import PlantProfile, force_bias, lag_gain, perturb_bodies, sensor_errors
 from wbc.validation import real
 
 __all__ = [
@@ -390,6 +390,9 @@ class MujocoRobot:
         self._has_bias = plant.force_bias_std > 0
         # a lagged reading depends on every tick's force, so it is sampled after every step
         self._eager = self._lag_a < 1.0
+        self._noise_or_empty = np.zeros(0) if self._noise is None else self._noise
+        self._plant_kernel = self._jit and (
+            self._lag_a < 1.0 or self._has_bias or self._quantum > 0.0)
 
     def _imu_sensor(self, kind: mujoco.mjtSensor) -> slice | None:
         m = self.model
@@ -469,6 +472,31 @@ class MujocoRobot:
             np.take(d.qpos, self._qadr, out=q)
         flat = self._flat
         self._pad_forces(flat)
+        noise = self._noise
+        if noise is not None:
+            # one draw, encoders then pads: the same stream as one draw per vector and per foot
+            self._rng.standard_normal(out=noise)
+            noise *= self._noise_scale
+        if self._plant_kernel:  # the plant's sensor errors below, in one compiled call
+            sensor_errors(flat, self._lag_y, self._lag_started, self._lag_a, self._bias,
+                          self._noise_or_empty, self._noise_q, q, self._quantum)
+            self._lag_started = True
+        else:
+            self._sensor_errors(flat, q, noise)
+        if self._qvel_view is not None:
+            np.copyto(self._dq, self._qvel_view)
+        else:
+            np.take(d.qvel, self._vadr, out=self._dq)
+        if self._gyro_view is not None:
+            np.copyto(self._gyro, self._gyro_view)
+        if self._accel_view is not None:
+            np.copyto(self._accel, self._accel_view)
+        self._t = float(d.time)
+        self._fresh = True
+
+    def _sensor_errors(self, flat: np.ndarray, q: np.ndarray, noise: np.ndarray | None) -> None:
+        """Force lag, bias and noise, encoder noise and quantisation (NumPy, the reference of
+        `wbc.sim.plant.sensor_errors`)."""
         if self._lag_a < 1.0:
             y = self._lag_y
             if self._lag_started:
@@ -481,11 +509,7 @@ class MujocoRobot:
             np.copyto(flat, y)
         if self._has_bias:
             flat += self._bias
-        noise = self._noise
         if noise is not None:
-            # one draw, encoders then pads: the same stream as one draw per vector and per foot
-            self._rng.standard_normal(out=noise)
-            noise *= self._noise_scale
             k = self._noise_q
             if k:
                 q += noise[:k]
@@ -495,16 +519,6 @@ class MujocoRobot:
             q /= self._quantum
             np.rint(q, out=q)
             q *= self._quantum
-        if self._qvel_view is not None:
-            np.copyto(self._dq, self._qvel_view)
-        else:
-            np.take(d.qvel, self._vadr, out=self._dq)
-        if self._gyro_view is not None:
-            np.copyto(self._gyro, self._gyro_view)
-        if self._accel_view is not None:
-            np.copyto(self._accel, self._accel_view)
-        self._t = float(d.time)
-        self._fresh = True
 
     def command(self, q_ref: ArrayLike) -> None:
         """Joint position references [rad], shape (n,); outside the range they are clipped.

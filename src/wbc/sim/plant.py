@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from wbc.exceptions import WbcError
+from wbc.kernels import _njit
 from wbc.validation import real
 
 __all__ = [
@@ -47,6 +48,7 @@ __all__ = [
     "PlantProfile",
     "lag_gain",
     "perturb_bodies",
+    "sensor_errors",
 ]
 
 HOAP3_ENCODER_STEP = math.pi / 180.0 / 209.0
@@ -223,3 +225,31 @@ def perturb_bodies(spec: Any, error: float, seed: int) -> list[dict[str, Any]]:
         body.ipos = ipos + shift
         out.append({"body": body.name, "mass_factor": factor, "com_shift_m": shift.tolist()})
     return out
+
+
+@_njit
+def sensor_errors(flat, y, started, a, bias, noise, k, q, step):  # pragma: no cover - compiled
+    """In place, compiled: the forces ``flat`` through the lag (state ``y``, gain ``a``; the
+    first call, ``started`` False, settles it), plus ``bias`` and ``noise[k:]``; the encoders
+    ``q`` plus ``noise[:k]``, rounded to whole ``step`` (0: none). The same operations in the
+    same order as ``MujocoRobot``'s NumPy path, so the same readings bit for bit."""
+    n_noise = noise.shape[0]
+    for i in range(flat.shape[0]):
+        f = flat[i]
+        if a < 1.0:
+            if started:
+                y[i] += a * (f - y[i])
+            else:
+                y[i] = f
+            f = y[i]
+        f += bias[i]
+        if k + i < n_noise:
+            f += noise[k + i]
+        flat[i] = f
+    for j in range(q.shape[0]):
+        v = q[j]
+        if j < k:
+            v += noise[j]
+        if step > 0.0:
+            v = np.rint(v / step) * step
+        q[j] = v
