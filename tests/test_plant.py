@@ -11,11 +11,13 @@ import numpy as np
 import pytest
 import yaml
 
-from wbc.cli import main
+from wbc.cli import format_summary, main
 from wbc.exceptions import ModelError
 from wbc.model.robot import ASSETS, load_robot
 from wbc.scenarios import Scenario, ScenarioError, run_scenario
 from wbc.scenarios.scenario import DEFAULT_PLANT
+from wbc.scenarios.soak import run_soak
+from wbc.scenarios.sweep import SweepError, SweepGrid, sweep_pushes
 from wbc.sim.faults import FaultyRobot, parse_fault
 from wbc.sim.mujoco_backend import MujocoRobot, build_scene
 from wbc.sim.plant import (
@@ -339,8 +341,29 @@ def test_run_summary_names_the_applied_plant():
     assert (p["name"], p["command_delay"], p["model_error"], p["model_error_seed"]) == (
         "default", 2, 0.02, 5)
     assert p["overrides"] == ["model_error"] and "command delay 2 ticks" in p["description"]
+    text = format_summary(s, "out")
+    assert "  plant: default (command delay 2 ticks" in text
+    assert "targets missed" not in text and "lift-off" not in text and "OSCILLATING" not in text
+    s["targets"]["feet_pos_err_max_m"].update(value=0.0149, met=False)
+    s["lift_off"]["left"] = {"total_s": 0.184, "longest_s": 0.184}
+    text = format_summary(s, "out")
+    assert "targets missed: feet_pos_err_max_m 0.0149 > 0.001" in text
+    assert "foot lift-off in double support: left 0.184 s (longest 0.184 s)" in text
     s = run_scenario(Scenario(duration=0.05, settle=0.0), progress=False, figures=False)
     assert s["plant"]["name"] == "ideal" and s["plant"]["model_error_seed"] is None
+
+
+def test_soak_and_sweep_take_the_plant(tmp_path):
+    soak = run_soak(0.1, plant="default", command_delay=1, progress=False)
+    assert soak["plant"]["command_delay"] == 1 and soak["plant"]["name"] == "default"
+    grid = SweepGrid(directions=(0.0,), impulses=(0.5,), forces=(), modes=("damping",),
+                     push_at=0.1, after=0.2)
+    sweep_pushes(grid, tmp_path, jobs=1, progress=False, plant="default", model_error=0.01)
+    info = yaml.safe_load((tmp_path / "sweep.json").read_text())
+    assert (info["plant"]["name"], info["plant"]["model_error"], info["plant"]["command_delay"]) == (
+        "default", 0.01, 2)
+    with pytest.raises(SweepError, match="command_delay"):
+        sweep_pushes(grid, None, jobs=1, progress=False, command_delay=-1)
 
 
 def test_compiled_sensor_errors_match_the_numpy_path_bit_for_bit(robot):
