@@ -477,7 +477,7 @@ class MujocoRobot:
             # one draw, encoders then pads: the same stream as one draw per vector and per foot
             self._rng.standard_normal(out=noise)
             noise *= self._noise_scale
-        if self._plant_kernel:  # the plant's sensor errors below, in one compiled call
+        if self._plant_kernel:  # the plant's sensor errors in one compiled call
             sensor_errors(flat, self._lag_y, self._lag_started, self._lag_a, self._bias,
                           self._noise_or_empty, self._noise_q, q, self._quantum)
             self._lag_started = True
