@@ -80,6 +80,19 @@ def test_a_decaying_transient_is_not_a_limit_cycle_a_growing_one_is():
     assert m.oscillation(t, zl, zr, wl, wr, WEIGHT, DT).oscillating
 
 
+def test_a_drift_or_a_weight_shift_is_no_oscillation():
+    t, zl, zr, wl, wr = _log()
+    u = np.clip(t - 2.0, 0.0, 1.0)
+    shift = 0.5 * WEIGHT * u * u * (3 - 2 * u)  # a 1 s smoothstep weight shift in the window
+    osc = m.oscillation(t, zl, zr, wl + shift / 2, wr - shift / 2, WEIGHT, DT)
+    assert osc.load_ptp == pytest.approx(0.5 * WEIGHT, rel=0.01) and not osc.oscillating
+    zl[:, 0] = zr[:, 0] = np.clip(0.015 - 0.03 * (t - 2.0), -0.015, 0.015)  # a drift, 30 mm in 1 s
+    osc = m.oscillation(t, zl, zr, wl, wr, WEIGHT, DT)
+    assert osc.zmp_std_left[0] > 2 * m.OSCILLATION_ZMP_STD and not osc.oscillating
+    zl[:, 0] += 0.01 * np.sin(2 * math.pi * 2.5 * t)  # the same with a 2.5 Hz swing on top
+    assert m.oscillation(t, zl, zr, wl, wr, WEIGHT, DT).oscillating
+
+
 def test_the_window_starts_after_a_push_and_a_short_one_is_not_judged():
     t, zl, zr, wl, wr = _log()
     zl[:, 0] = np.where((t >= 2.0) & (t < 2.3), 0.02 * np.sin(2 * math.pi * 10 * t), 0.0)

@@ -22,6 +22,7 @@ __all__ = [
     "OSCILLATION_AFTER_PUSH",
     "OSCILLATION_DECAY",
     "OSCILLATION_LOAD_PTP",
+    "OSCILLATION_MIN_SWINGS",
     "OSCILLATION_MIN_WINDOW",
     "OSCILLATION_WINDOW",
     "OSCILLATION_ZMP_STD",
@@ -47,11 +48,15 @@ OSCILLATION_LOAD_PTP = 0.20
 """[fraction of the body weight] oscillating when W_left − W_right swings peak to peak by more
 than this over the window: the weight rocks from foot to foot."""
 
-OSCILLATION_AFTER_PUSH = 0.5
-"""[s] after a push ends, this long is recovery, not a limit cycle: the window starts later."""
+OSCILLATION_AFTER_PUSH = 1.0
+"""[s] after a push ends, this long is recovery, not a limit cycle: the window starts later
+(the unregulated stand, the slowest, sways back in ≈ 1 s after a 1 N·s push)."""
 OSCILLATION_DECAY = 0.5
 """A rocking whose second half-window is below this fraction of its first (its excess over the
 thresholds) is decaying (a time constant under ≈ 0.7 s): not sustained."""
+OSCILLATION_MIN_SWINGS = 2
+"""A signal must swing this many times across a band about its linear trend over the window
+(± half the amplitude of a sine at the signal's threshold) to count as oscillating."""
 OSCILLATION_MIN_WINDOW = 0.5
 """[s] a shorter window (a run ending soon after a push) is not judged: not oscillating."""
 
@@ -104,15 +109,38 @@ def _std_xy(zmp: np.ndarray) -> tuple[float, float]:
     return (float(s[0]), float(s[1]))
 
 
-def _score(zl: np.ndarray, zr: np.ndarray, diff: np.ndarray, weight: float
-           ) -> tuple[float, tuple[float, float], tuple[float, float], float]:
-    """How far past the thresholds (> 1: rocking), with the ZMP stds and the load peak to peak."""
-    std_l, std_r = _std_xy(zl), _std_xy(zr)
-    diff = diff[np.isfinite(diff)]
-    ptp = float(np.ptp(diff)) if diff.size else float("nan")
-    ratios = [v / OSCILLATION_ZMP_STD for v in (*std_l, *std_r)] + [ptp / (OSCILLATION_LOAD_PTP * weight)]
-    ratios = [r for r in ratios if r == r]
-    return (max(ratios) if ratios else 0.0), std_l, std_r, ptp
+def _swings(x: np.ndarray, h: float) -> int:
+    """Swings of ``x`` about its linear trend between above +h and below −h (with hysteresis):
+    0 or 1 for a drift or a slow return, 2 and more for an oscillation."""
+    x = x[np.isfinite(x)]
+    if x.size < 3:
+        return 0
+    i = np.arange(x.size, dtype=float)
+    x = x - np.polyval(np.polyfit(i, x, 1), i)
+    side = np.where(x > h, 1, np.where(x < -h, -1, 0))
+    side = side[side != 0]
+    return int(np.count_nonzero(np.diff(side))) if side.size > 1 else 0
+
+
+def _signals(zl: np.ndarray, zr: np.ndarray, diff: np.ndarray, weight: float
+             ) -> list[tuple[np.ndarray, float, bool]]:
+    """(samples, threshold, is a peak-to-peak threshold) of each watched signal: four ZMP
+    coordinates (std) and the load difference (peak to peak)."""
+    out = [(z[:, a], OSCILLATION_ZMP_STD, False) for z in (zl, zr) for a in (0, 1)]
+    out.append((diff, OSCILLATION_LOAD_PTP * weight, True))
+    return out
+
+
+def _score(signals: list[tuple[np.ndarray, float, bool]], swinging: list[bool],
+           sl: slice) -> float:
+    """The largest excess over its threshold (> 1: rocking) of the swinging signals in ``sl``."""
+    best = 0.0
+    for (x, threshold, ptp), ok in zip(signals, swinging, strict=True):
+        x = x[sl]
+        x = x[np.isfinite(x)]
+        if ok and x.size >= 2:
+            best = max(best, float(np.ptp(x) if ptp else np.std(x)) / threshold)
+    return best
 
 
 def oscillation(
@@ -132,10 +160,11 @@ def oscillation(
     before it (the runner passes a push's end + `OSCILLATION_AFTER_PUSH`: a push and the
     recovery from it are no limit cycle). Over the last `OSCILLATION_WINDOW`: rocking when
     either foot's ZMP std (x or y) > `OSCILLATION_ZMP_STD` or the load difference's peak to
-    peak > `OSCILLATION_LOAD_PTP` × weight; sustained when the window's second half rocks and
-    has not decayed below `OSCILLATION_DECAY` of the first half's excess (a dying transient is
-    no limit cycle; a growing one is). A window shorter than `OSCILLATION_MIN_WINDOW` is not
-    judged (False).
+    peak > `OSCILLATION_LOAD_PTP` × weight, counting only a signal that swings back and forth
+    (`OSCILLATION_MIN_SWINGS`; a drift, a weight shift or a slow return does not); sustained
+    when the window's second half rocks and has not decayed below `OSCILLATION_DECAY` of the
+    first half's excess (a dying transient is no limit cycle; a growing one is). A window
+    shorter than `OSCILLATION_MIN_WINDOW` is not judged (False).
     """
     t = np.asarray(t, dtype=float)
     nan2 = (float("nan"), float("nan"))
@@ -149,10 +178,17 @@ def oscillation(
     zl = np.asarray(zmp_left, dtype=float)[sel]
     zr = np.asarray(zmp_right, dtype=float)[sel]
     diff = (np.asarray(w_left, dtype=float) - np.asarray(w_right, dtype=float))[sel]
-    _, std_l, std_r, ptp = _score(zl, zr, diff, weight)
+    std_l, std_r = _std_xy(zl), _std_xy(zr)
+    finite = diff[np.isfinite(diff)]
+    ptp = float(np.ptp(finite)) if finite.size else float("nan")
+    signals = _signals(zl, zr, diff, weight)
+    # hysteresis band: ± half the amplitude of a sine at the threshold (std σ: σ/√2; peak to
+    # peak p: p/4)
+    swinging = [_swings(x, threshold / 4.0 if is_ptp else threshold / math.sqrt(2.0))
+                >= OSCILLATION_MIN_SWINGS for x, threshold, is_ptp in signals]
     h = zl.shape[0] // 2
-    first = _score(zl[:h], zr[:h], diff[:h], weight)[0]
-    second = _score(zl[h:], zr[h:], diff[h:], weight)[0]
+    first = _score(signals, swinging, slice(0, h))
+    second = _score(signals, swinging, slice(h, None))
     sustained = second > 1.0 and second >= OSCILLATION_DECAY * first
     return Oscillation(bool(sustained), std_l, std_r, ptp, end - begin)
 
