@@ -85,6 +85,7 @@ def _scenario_from_args(args: argparse.Namespace):  # -> Scenario
         amplitude=args.amplitude, frequency=args.frequency, robot=args.robot,
         force_noise=args.force_noise, encoder_noise=args.encoder_noise, seed=args.seed,
         faults=faults, weight_shift=args.weight_shift, weight_shift_at=args.weight_shift_at,
+        plant=args.plant, command_delay=args.command_delay, model_error=args.model_error,
     ).validate()
 
 
@@ -174,7 +175,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / "sweep"
     _output_folder(out)
     _compile_notice(args.quiet)
-    result = sweep_pushes(grid, out, jobs=args.jobs, progress=not args.quiet)
+    result = sweep_pushes(grid, out, jobs=args.jobs, progress=not args.quiet, plant=args.plant,
+                          command_delay=args.command_delay, model_error=args.model_error)
     print(f"push sweep ({args.grid} grid): {len(result.rows)} runs in {result.wall_s:.0f} s; "
           "largest push survived per direction:")
     print(format_largest(result))
@@ -196,7 +198,8 @@ def cmd_soak(args: argparse.Namespace) -> int:
     summary = run_soak(
         args.duration, out, force_noise=args.force_noise, encoder_noise=args.encoder_noise,
         seed=args.seed, window=args.window, drift_bound=args.drift_bound, zmp=args.zmp,
-        progress=not args.quiet,
+        progress=not args.quiet, plant=args.plant, command_delay=args.command_delay,
+        model_error=args.model_error,
     )
     print(format_soak(summary))
     print(f"  wrote {out}/soak.json, soak.csv, soak.png")
@@ -217,7 +220,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     check_display()
     _compile_notice()
     robot = load_robot(scenario.robot)
-    sim = MujocoRobot(robot)
+    sim = MujocoRobot(robot, plant=scenario.plant_profile(robot), seed=scenario.seed,
+                      force_noise_std=scenario.force_noise, encoder_noise_std=scenario.encoder_noise)
     sim.reset()
     sim.settle(scenario.settle)
     ctrl = paper_stack(robot, zmp=scenario.zmp, dt=sim.dt)
@@ -260,12 +264,29 @@ def format_summary(summary: dict, out) -> str:
         f"{mm('feet_pos_err_max_m')} / {summary['feet_ori_err_max_rad']:.4f} rad",
         f"  ZMP error RMS {mm('zmp_err_rms_m')}, max {mm('zmp_err_max_m')}",
     ]
+    if summary.get("plant"):
+        lines.append(f"  plant: {summary['plant']['description']}")
     if "push_force_n" in summary:
         rec = summary["zmp_recovery_time_s"]
         lines.append(
             f"  push {summary['push_impulse_ns']:.2f} N s at {summary['push_direction_deg']:g} deg: "
             f"ZMP recovery {'n/a' if rec is None else f'{rec:.3f} s'}"
         )
+    if summary.get("oscillating"):
+        std = summary["zmp_std_last_s_m"]
+        worst = max((v for side in std.values() for v in side if v == v), default=float("nan"))
+        lines.append(f"  OSCILLATING over the last second (a limit cycle): ZMP std up to "
+                     f"{1000 * worst:.1f} mm, load difference {summary['load_diff_ptp_last_s_n']:.1f} N "
+                     "peak to peak; counted as not survived")
+    missed = [k for k, v in (summary.get("targets") or {}).items() if not v["met"]]
+    if missed:
+        lines.append("  targets missed: " + ", ".join(
+            f"{k} {summary['targets'][k]['value']:.4g} > {summary['targets'][k]['target']:g}"
+            for k in missed))
+    lifted = {s: v for s, v in (summary.get("lift_off") or {}).items() if v["total_s"] > 0}
+    if lifted:
+        lines.append("  foot lift-off in double support: " + ", ".join(
+            f"{s} {v['total_s']:.3f} s (longest {v['longest_s']:.3f} s)" for s, v in lifted.items()))
     if summary.get("periodicity_rad") is not None:
         lines.append(f"  periodicity (max |q(t) - q(t-T)| over the last cycle): "
                      f"{summary['periodicity_rad']:.2e} rad")
@@ -357,6 +378,7 @@ def _sweep_parser(sub) -> None:
                    help="comma-separated ZMP modes to compare (default: off,damping)")
     p.add_argument("--jobs", type=_positive_int, default=None,
                    help="processes in parallel (default: the number of CPUs)")
+    _plant_arguments(p)
     p.add_argument("--out", help="output folder (default: out/sweep)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=cmd_sweep)
@@ -375,6 +397,7 @@ def _soak_parser(sub) -> None:
     p.add_argument("--drift-bound", type=float, default=0.05,
                    help="bound on max |q(t) - q(0)| over the last window [rad]")
     p.add_argument("--zmp", choices=REGULATORS, default="damping", help="ZMP regulator mode")
+    _plant_arguments(p)
     p.add_argument("--out", help="output folder (default: out/soak)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=cmd_soak)
@@ -412,6 +435,20 @@ def _scenario_arguments(p: argparse.ArgumentParser) -> None:
                    help="move the CoM reference toward the left foot by this much [m] (- right)")
     p.add_argument("--weight-shift-at", type=float, default=1.0,
                    help="start of the weight shift (1 s long) [s]")
+    _plant_arguments(p)
+
+
+def _plant_arguments(p: argparse.ArgumentParser) -> None:
+    from wbc.scenarios.scenario import DEFAULT_PLANT
+    from wbc.sim.plant import PLANT_NAMES
+
+    p.add_argument("--plant", choices=PLANT_NAMES, default=DEFAULT_PLANT,
+                   help="simulated plant: default (the robot config's plant: delay, "
+                   f"quantisation, sensor errors, model error) or ideal (default {DEFAULT_PLANT})")
+    p.add_argument("--command-delay", type=int, default=None, metavar="TICKS",
+                   help="override the plant's command delay [control ticks]")
+    p.add_argument("--model-error", type=float, default=None, metavar="FRACTION",
+                   help="override the plant's model error (e.g. 0.05: masses within 5 %%)")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
