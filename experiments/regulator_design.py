@@ -1,6 +1,7 @@
 """The ZMP regulator's design: identify the servo-sway loop, choose the gains for a delay margin.
 
-1. Identification (closed-loop simulation, regulator off, the plant's nominal command delay):
+1. Identification (closed-loop simulation on the default plant without its model error:
+   its sensors and its nominal command delay; regulator off):
    a multisine (0.25-120 Hz, 4 s period, 5 periods, the first dropped) is injected as the
    CoM-reference offset ``u`` on one axis, then as a horizontal force ``F`` at the torso CoM;
    the frequency responses from ``u`` and ``F`` to the encoder CoM ``c`` and to the weighted
@@ -13,9 +14,12 @@
    sensor line, 41.5 mm).
 3. Design: admissible gains keep an extra delay margin ≥ ``DESIGN_DELAY_MARGIN`` and a
    sensitivity peak ≤ 2. On x (the sway that pushes excite), kv and the velocity cut-off of
-   `DelayRobustDamping` give the fastest predicted recovery after 1 N·s, ties within 2 % going
-   to the larger delay margin; on y, where ε (each foot's own CoP, weighted) does not measure
-   the lateral balance, the same cut-off with the largest admissible kv. The table compares
+   `DelayRobustDamping` settle ε fastest into ±7 mm after 1 N·s (the 1 cm recovery band less
+   3 mm for the feet's CoP offsets and the sensor errors), ties within 2 % going to the larger
+   delay margin; on y, where ε (each foot's own CoP, weighted) does not measure
+   the lateral balance, the same cut-off with the largest admissible kv. Admissible also means
+   that the plant's encoder quantisation, differentiated, shakes the CoM reference by at most
+   ``NOISE_BUDGET``. The table compares
    the result with the previous gains, the paper's PD and no regulation.
 
 Writes ``out/experiments/regulator_design.csv`` (and ``.npz`` with the responses) and
@@ -28,6 +32,7 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
+from dataclasses import replace
 
 import numpy as np
 from _common import OUT, log
@@ -35,15 +40,23 @@ from _common import OUT, log
 from wbc.controller import paper_stack
 from wbc.controller.zmp_regulation import DESIGN_DELAY_MARGIN, DelayRobustDamping, ZmpRegulator
 from wbc.model import load_robot
-from wbc.sim.faults import Fault, FaultyRobot
+from wbc.model.kinematics import Kinematics
 from wbc.sim.mujoco_backend import MujocoRobot
+from wbc.sim.plant import PlantProfile
 
 T = 0.001
 PERIOD = 4000  # ticks
 LINES = np.arange(1, 481)  # multisine lines: k / 4 Hz
 _DEFAULT = DelayRobustDamping()
 DEFAULT_KV, DEFAULT_FC = _DEFAULT.kv, _DEFAULT.velocity_cutoff_hz[0]
-SENSOR_LINE = 0.0415  # [m] fore-aft sensor offset: the ZMP cannot go further
+SENSOR_LINE = 0.0415
+RECOVERY_BAND = 0.01  # [m] the summary's recovery band (wbc.scenarios.metrics)
+#: [m] the band the design settles into: the recovery band less 3 mm for each foot's CoP
+#: offset at the stance (≈ 3 mm inward) and the force sensors' noise and bias
+DESIGN_BAND = 0.007
+#: [m] the encoder quantisation may shake the CoM reference by at most this (std): a fifth of
+#: the standing target of 1 mm ZMP std per foot
+NOISE_BUDGET = 0.0002  # [m] fore-aft sensor offset: the ZMP cannot go further
 #: multisine amplitudes: CoM-reference offset [m] and torso force [N] (peak)
 AMPLITUDE = {"u": 0.0015, "F": 3.0}
 
@@ -68,7 +81,10 @@ class _Injection(ZmpRegulator):
 def identify(axis: int, source: str, delay: int, periods: int = 5) -> dict[str, np.ndarray]:
     """Frequency responses from ``source`` ("u" or "F") on ``axis`` to c and ε."""
     robot = load_robot("hoap3")
-    sim = MujocoRobot(robot)
+    # the default plant (its sensors and delay) with the controller's own model: the design is
+    # for the nominal robot; experiments/margins.py checks it against model error
+    plant = replace(PlantProfile.from_robot(robot), command_delay=delay, model_error=0.0)
+    sim = MujocoRobot(robot, plant=plant, seed=axis)
     sim.reset()
     sim.settle(1.0)
     rng = np.random.default_rng(axis)
@@ -78,7 +94,7 @@ def identify(axis: int, source: str, delay: int, periods: int = 5) -> dict[str, 
     signal = np.tile(base / np.abs(base).max() * AMPLITUDE[source], periods)
     ctrl = paper_stack(robot, zmp="off")
     ctrl.task("com").regulator = _Injection(signal if source == "u" else 0 * signal, axis)
-    bot = FaultyRobot(sim, [Fault("control_delay", at=0.0, value=delay)]) if delay else sim
+    bot = sim
     state = bot.read()
     ctrl.reset(state.q, t=0.0, q_command=sim.q_ref)
     n = signal.size
@@ -160,34 +176,58 @@ def evaluate(frf: dict, axis: int, k_c: np.ndarray, k_e: np.ndarray) -> dict[str
     t, long = pulse_response(f, eps, 1.5)
     t, short = pulse_response(f, eps, 0.1)
     short *= 10.0  # 10 N for 0.1 s
-    out = np.flatnonzero(np.abs(short) > 0.01)
     peak = np.abs(long[(t > 0.5) & (t < 2.0)]).max()
+
+    def settling(band):
+        out = np.flatnonzero(np.abs(short) > band)
+        return float(t[out[-1]] - 0.6) if out.size else 0.0
+
     return {"delay_margin_ticks": delay_margin(f, loop),
             "sensitivity_peak": float(np.abs(1.0 / (1.0 + loop)).max()),
-            "recovery_1Ns_s": float(t[out[-1]] - 0.6) if out.size else 0.0,
+            "recovery_1Ns_s": settling(RECOVERY_BAND),
+            "settling_design_band_s": settling(DESIGN_BAND),
             "sustained_force_n": float(SENSOR_LINE / peak),
             "zmp_peak_1Ns_m": float(np.abs(short).max())}
 
 
+def encoder_com_noise() -> np.ndarray:
+    """Std [m] of the encoder CoM (x, y) at the stance from the plant's encoder quantisation
+    (step/√12 per joint, independent): the white noise the velocity filter differentiates."""
+    robot = load_robot("hoap3")
+    kin = Kinematics(robot)
+    kin.update(robot.posture())
+    step = PlantProfile.from_robot(robot).encoder_resolution
+    return step / np.sqrt(12.0) * np.linalg.norm(kin.com_jacobian()[:2], axis=1)
+
+
+def noise_injection(kv: float, cutoff: float, sigma: float) -> float:
+    """Std [m] of −kv·LP(ċ) for white encoder-CoM noise σ: kv α σ/T √(1 + α/(2 − α))."""
+    a = 1.0 - np.exp(-2.0 * np.pi * cutoff * T)
+    return kv * a * sigma / T * np.sqrt(1.0 + a / (2.0 - a))
+
+
 def _admissible(m: dict[str, float]) -> bool:
-    return m["delay_margin_ticks"] >= DESIGN_DELAY_MARGIN and m["sensitivity_peak"] <= 2.0
+    return (m["delay_margin_ticks"] >= DESIGN_DELAY_MARGIN and m["sensitivity_peak"] <= 2.0
+            and m["noise_injection_m"] <= NOISE_BUDGET)
 
 
-def design(frf: dict) -> list[tuple[float, float, dict]]:
+def design(frf: dict, sigma: np.ndarray) -> list[tuple[float, float, dict]]:
     """(kv, cut-off, metrics) for x, then y; see the module docstring."""
     w = 2.0 * np.pi * LINES / 4.0
     candidates = []
     for cutoff in (3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0):
         for kv in np.arange(0.05, 1.55, 0.05):
             m = evaluate(frf, 0, damping(w, kv, cutoff), 0 * w)
+            m["noise_injection_m"] = noise_injection(kv, cutoff, sigma[0])
             if _admissible(m):
                 candidates.append((round(float(kv), 2), cutoff, m))
-    fastest = min(c[2]["recovery_1Ns_s"] for c in candidates)
-    ties = [c for c in candidates if c[2]["recovery_1Ns_s"] <= 1.02 * fastest]
+    fastest = min(c[2]["settling_design_band_s"] for c in candidates)
+    ties = [c for c in candidates if c[2]["settling_design_band_s"] <= 1.02 * fastest]
     x = max(ties, key=lambda c: c[2]["delay_margin_ticks"])
     cutoff, y = x[1], None
     for kv in np.arange(0.05, 1.55, 0.05):  # y: the same filter, the most damping admissible
         m = evaluate(frf, 1, damping(w, kv, cutoff), 0 * w)
+        m["noise_injection_m"] = noise_injection(kv, cutoff, sigma[1])
         if _admissible(m):
             y = (round(float(kv), 2), cutoff, m)
     return [x, y]
@@ -223,7 +263,9 @@ def _load_frf() -> dict:
 def _analyse(frf: dict) -> None:
     w = 2.0 * np.pi * LINES / 4.0
     rows = []
-    designed = design(frf)
+    sigma = encoder_com_noise()
+    log(f"encoder-CoM noise from the quantisation: x {sigma[0]:.2e} m, y {sigma[1]:.2e} m")
+    designed = design(frf, sigma)
     for axis in (0, 1):
         kv, cutoff, m = designed[axis]
         rows.append({"axis": "xy"[axis], "regulator": "damping (designed)", "kv_s": kv,
@@ -234,17 +276,20 @@ def _analyse(frf: dict) -> None:
                  0 * w, DEFAULT_KV[axis], DEFAULT_FC),
                 ("paper PD", 0 * w, paper_pd(w), None, None),
                 ("off", 0 * w, 0 * w, None, None)):
+            noise = noise_injection(kv_, fc, sigma[axis]) if kv_ else 0.0
             rows.append({"axis": "xy"[axis], "regulator": name, "kv_s": kv_, "cutoff_hz": fc,
-                         **evaluate(frf, axis, kc, ke)})
+                         **evaluate(frf, axis, kc, ke), "noise_injection_m": noise})
     with open(OUT / "regulator_design.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    print(f"{'axis':4} {'regulator':30} {'kv':>5} {'fc':>5} {'DM':>6} {'S':>5} {'rec':>6} {'Fmax':>6}")
+    print(f"{'axis':4} {'regulator':31} {'kv':>5} {'fc':>5} {'DM':>6} {'S':>5} {'rec':>6} "
+          f"{'rec7':>6} {'Fmax':>6} {'noise':>7}")
     for r in rows:
-        print(f"{r['axis']:4} {r['regulator']:30} {r['kv_s'] or '':>5} {r['cutoff_hz'] or '':>5} "
+        print(f"{r['axis']:4} {r['regulator']:31} {r['kv_s'] or '':>5} {r['cutoff_hz'] or '':>5} "
               f"{r['delay_margin_ticks']:6.1f} {r['sensitivity_peak']:5.2f} "
-              f"{r['recovery_1Ns_s']:6.3f} {r['sustained_force_n']:6.2f}")
+              f"{r['recovery_1Ns_s']:6.3f} {r['settling_design_band_s']:6.3f} "
+              f"{r['sustained_force_n']:6.2f} {r['noise_injection_m'] * 1e3:6.3f}mm")
     _figure(frf, w)
 
 

@@ -187,7 +187,8 @@ _IDS = [c[0].split("@")[0] + ("_beyond" if "value=9" in c[0] else "") for c in C
 def test_each_fault_is_detected_reported_and_survived(spec, kind, fallback):
     fault = parse_fault(spec)
     swap = fault.kind == "feet_swapped"  # only visible while the weight is off the middle
-    scenario = Scenario("stand", duration=2.4 if swap else 1.5, faults=[fault],
+    delay = fault.kind == "control_delay"  # detected after the FIFO fills, faded over 0.5 s
+    scenario = Scenario("stand", duration=2.4 if swap or delay else 1.5, faults=[fault],
                         weight_shift=0.025 if swap else 0.0, weight_shift_at=0.3)
     series: dict = {}
     summary = run_scenario(scenario, None, progress=False, series=series)

@@ -185,10 +185,12 @@ def test_targets_flag_a_side_push_that_lifts_the_feet():
 
 @pytest.mark.parametrize("delayed", [True, False])
 def test_closed_loop_delay_makes_the_stand_rock(delayed):
-    """Known: a 1-tick command delay with the default damping regulator and no checks rocks."""
+    """Known (docs/balance.md): on the ideal plant, a 1-tick command delay makes the previous
+    damping gains (kv 0.8 s behind a 20 Hz derivative) rock, with no checks to fade them."""
     faults = [parse_fault("control_delay@0.2:value=1")] if delayed else []
-    s = run_scenario(Scenario(duration=3.0, faults=faults), progress=False, checks=False,
-                     figures=False)
+    s = run_scenario(Scenario(duration=3.0, faults=faults, plant="ideal",
+                              zmp_gains={"kv": 0.8, "velocity_cutoff_hz": 20.0}),
+                     progress=False, checks=False, figures=False)
     assert not s["fell"]
     assert s["oscillating"] is delayed
     assert s["survived"] is not delayed

@@ -311,7 +311,7 @@ def test_profile_validation_names_the_field(field, value):
 
 
 def test_scenario_plant_fields():
-    assert DEFAULT_PLANT == "ideal" and Scenario().plant == DEFAULT_PLANT
+    assert DEFAULT_PLANT == "default" and Scenario().plant == DEFAULT_PLANT
     robot = load_robot()
     p = Scenario(plant="default", command_delay=1, model_error=0.0).validate().plant_profile(robot)
     assert (p.command_delay, p.model_error, p.force_lag) == (1, 0.0, 0.002)
@@ -349,7 +349,8 @@ def test_run_summary_names_the_applied_plant():
     text = format_summary(s, "out")
     assert "targets missed: feet_pos_err_max_m 0.0149 > 0.001" in text
     assert "foot lift-off in double support: left 0.184 s (longest 0.184 s)" in text
-    s = run_scenario(Scenario(duration=0.05, settle=0.0), progress=False, figures=False)
+    s = run_scenario(Scenario(duration=0.05, settle=0.0, plant="ideal"), progress=False,
+                     figures=False)
     assert s["plant"]["name"] == "ideal" and s["plant"]["model_error_seed"] is None
 
 

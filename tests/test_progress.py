@@ -46,6 +46,10 @@ def test_kernels_cached_follows_numbas_index_files(tmp_path, monkeypatch):
     stamp = source.stat().st_mtime
     os.utime(index, (stamp + 1, stamp + 1))
     assert kernels_cached() and compile_notice() is None
+    stale = index.with_name("kernels.removed_kernel-7.py311.nbi")  # a kernel deleted since
+    stale.write_bytes(b"")
+    os.utime(stale, (stamp - 10, stamp - 10))
+    assert kernels_cached()
     os.utime(source, (stamp + 2, stamp + 2))  # the source changed since: numba recompiles
     assert not kernels_cached()
 
@@ -55,6 +59,7 @@ def test_run_says_it_compiles_before_it_starts(tmp_path, monkeypatch, capsys, qu
     from wbc.cli import main
 
     monkeypatch.setattr(progress, "kernels_cached", lambda: False)
+    monkeypatch.setattr(progress, "_announced", False)
     args = ["run", "stand", "--duration", "0.2", "--out", str(tmp_path)]
     assert main(args + (["--quiet"] if quiet else [])) == 0
     err = capsys.readouterr().err.splitlines()

@@ -82,35 +82,38 @@ def test_bad_scenarios_are_refused(field, value, message):
 
 
 def test_heavy_encoder_noise_fades_the_regulator_and_the_robot_recovers():
-    """Encoder noise 0.5 mrad (20 × HOAP-3's quantisation) and 0.3 N force noise with the
+    """Encoder noise 0.5 mrad (20 × HOAP-3's quantisation) and 0.3 N more force noise with the
     supervisor on: it detects the noise, low-passes the readings and fades the damping out (it
-    would differentiate the noise into the command); a 1 N s push is still recovered from."""
+    would differentiate the noise into the command); a 1 N s push is still recovered from, as
+    slowly as without regulation (≈ 1.4 s)."""
     summary = run_scenario(
-        Scenario("stand", duration=3.0, push=Push(10.0, 0.0, 1.0, 0.1), force_noise=0.3,
+        Scenario("stand", duration=5.0, push=Push(10.0, 0.0, 1.0, 0.1), force_noise=0.3,
                  encoder_noise=0.0005), None, progress=False,
     )
     assert summary["survived"]
     assert "encoder_noise" in summary["fault_kinds"]
-    assert summary["zmp_recovery_time_s"] is not None and summary["zmp_recovery_time_s"] < 1.5
+    assert summary["zmp_recovery_time_s"] is not None and summary["zmp_recovery_time_s"] < 2.0
 
 
 def test_encoder_quantisation_does_not_shake_the_standing_robot():
-    """HOAP-3's encoder quantisation (1/209°, as 2.4e-5 rad white noise) and 0.3 N force noise,
-    supervisor on: the noise stays below the detection threshold, the default damping stays on
-    and the standing ZMP stays quiet. The previous gains (kv 0.8 s behind a 20 Hz derivative)
-    made 17–18 mm of ZMP RMS of the same noise."""
-    def run(force=0.0, **gains):
+    """The default plant: HOAP-3's encoder quantisation (1/209°), force noise, lag and bias, a
+    2-tick command delay, 5 % model error; supervisor on. The quantisation stays below the
+    noise detection, the default damping stays on, the standing ZMP stays quiet and a 1 N·s
+    push is recovered from. The previous gains (kv 0.8 s behind a 20 Hz derivative), even
+    without the delay, turn the same quantisation into several times the ZMP error."""
+    def run(force=0.0, command_delay=None, **gains):
         return run_scenario(
-            Scenario("stand", duration=2.5, force_noise=0.3, encoder_noise=2.4e-5,
-                     zmp_gains=gains, push=Push(force, 0.0, 1.0, 0.1)), None, progress=False,
+            Scenario("stand", duration=2.5, zmp_gains=gains, command_delay=command_delay,
+                     push=Push(force, 0.0, 1.0, 0.1)), None, progress=False,
         )
 
     quiet = run()
     assert quiet["survived"] and "encoder_noise" not in quiet["fault_kinds"]
     assert quiet["zmp_err_rms_m"] < 0.0025
     pushed = run(10.0)
+    assert pushed["survived"]
     assert pushed["zmp_recovery_time_s"] is not None and pushed["zmp_recovery_time_s"] < 0.4
-    raw = run(kv=0.8, velocity_cutoff_hz=20.0)
+    raw = run(command_delay=0, kv=0.8, velocity_cutoff_hz=20.0)
     assert raw["zmp_err_rms_m"] > 3 * quiet["zmp_err_rms_m"]
 
 

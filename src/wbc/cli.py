@@ -120,7 +120,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         from wbc.sim.mujoco_backend import check_video_path
 
         check_video_path(video)
-    _compile_notice(args.quiet)
     summary = run_scenario(scenario, out, progress=not args.quiet, video=video,
                            checks=not args.no_checks)
     print(format_summary(summary, out))
@@ -141,15 +140,6 @@ def _output_folder(out) -> None:
             pass
     except OSError as exc:
         raise UserError(f"cannot write into the output folder {out}: {exc.strerror or exc}") from None
-
-
-def _compile_notice(quiet: bool = False) -> None:
-    """Say on stderr, before it starts, that this run compiles the kernels first."""
-    from wbc.scenarios.progress import compile_notice
-
-    notice = None if quiet else compile_notice()
-    if notice:
-        print(notice, file=sys.stderr, flush=True)
 
 
 def cmd_faults(args: argparse.Namespace) -> int:
@@ -174,7 +164,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         grid = replace(grid, modes=tuple(m.strip() for m in args.modes.split(",") if m.strip()))
     out = Path(args.out) if args.out else Path("out") / "sweep"
     _output_folder(out)
-    _compile_notice(args.quiet)
     result = sweep_pushes(grid, out, jobs=args.jobs, progress=not args.quiet, plant=args.plant,
                           command_delay=args.command_delay, model_error=args.model_error)
     print(f"push sweep ({args.grid} grid): {len(result.rows)} runs in {result.wall_s:.0f} s; "
@@ -194,7 +183,6 @@ def cmd_soak(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else Path("out") / "soak"
     _output_folder(out)
-    _compile_notice(args.quiet)
     summary = run_soak(
         args.duration, out, force_noise=args.force_noise, encoder_noise=args.encoder_noise,
         seed=args.seed, window=args.window, drift_bound=args.drift_bound, zmp=args.zmp,
@@ -212,13 +200,14 @@ def cmd_view(args: argparse.Namespace) -> int:
 
     from wbc.controller import SquatReference, paper_stack
     from wbc.model import load_robot
+    from wbc.scenarios.progress import announce_compile
     from wbc.sim.mujoco_backend import MujocoRobot, check_display, launch_viewer
 
     scenario = _scenario_from_args(args)
     if scenario.faults:
         raise UserError("--fault works with wbc run only")
     check_display()
-    _compile_notice()
+    announce_compile()
     robot = load_robot(scenario.robot)
     sim = MujocoRobot(robot, plant=scenario.plant_profile(robot), seed=scenario.seed,
                       force_noise_std=scenario.force_noise, encoder_noise_std=scenario.encoder_noise)

@@ -162,9 +162,11 @@ class DelayRobustDamping(ZmpRegulator):
     the loop from the CoM-reference offset through the servos to the encoder CoM, identified
     on the simulated HOAP-3 at its nominal 2-tick command delay, is a lightly damped 1.3 Hz
     sway on x and a stiff ≈ 5 Hz response on y that keeps gain up to its 28 Hz leg-contact
-    mode. Per axis kv is the gain that gives the fastest push recovery while the loop keeps
-    ``DESIGN_DELAY_MARGIN`` ticks of delay margin beyond the nominal delay and a sensitivity
-    peak ≤ 2; the 6 Hz cut-off costs the sway mode little phase. The previous gains
+    mode. Admissible gains keep ``DESIGN_DELAY_MARGIN`` ticks of delay margin beyond the
+    nominal delay and a sensitivity peak ≤ 2; on x, kv and the cut-off settle the ZMP fastest
+    after a 1 N·s push (into ±7 mm: the recovery band less a margin for sensor errors and
+    each foot's CoP offset), on y the same cut-off takes the largest admissible kv. The
+    previous gains
     (kv = 0.8 s on both axes, 20 Hz) crossed over at 80 Hz on y with a negative margin at
     2 ticks: with 1 tick of delay they rocked at 28 Hz, as the identified loop predicts.
     ``delay_margin`` [ticks]: what the safety supervisor reads (it fades the regulator out
@@ -175,8 +177,8 @@ class DelayRobustDamping(ZmpRegulator):
 
     def __init__(
         self,
-        kv: float | tuple[float, float] = (0.6, 0.25),
-        velocity_cutoff_hz: float | tuple[float, float] = 6.0,
+        kv: float | tuple[float, float] = (0.35, 0.15),
+        velocity_cutoff_hz: float | tuple[float, float] = 10.0,
         ki: float | tuple[float, float] = (0.0, 0.0),
         tau: float = 5.0,
         ell_max: float | tuple[float, float] = 0.015,

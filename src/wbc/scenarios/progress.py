@@ -16,6 +16,8 @@ class Progress:
         self.total = max(int(total), 1)
         self.label = label
         self.enabled = enabled
+        if enabled:
+            announce_compile()
         self.dt = dt
         self.tty = sys.stderr.isatty()
         self._start = time.perf_counter()
@@ -70,7 +72,9 @@ def kernels_cached() -> bool:
     stamp = source.stat().st_mtime
     for folder in _cache_folders(source):
         index = list(folder.glob("kernels.*.nbi")) if folder.is_dir() else []
-        if index and all(f.stat().st_mtime >= stamp for f in index):
+        # any index newer than the source: numba has compiled this version (the index files
+        # of kernels removed since stay behind with older stamps)
+        if index and any(f.stat().st_mtime >= stamp for f in index):
             return True
     return False
 
@@ -87,6 +91,19 @@ def _cache_folders(source: Path) -> list[Path]:
     sub = _CacheLocator.get_suitable_cache_subpath(str(source))
     roots = (os.environ.get("NUMBA_CACHE_DIR"), AppDirs(appname="numba", appauthor=False).user_cache_dir)
     return folders + [Path(root) / sub for root in roots if root]
+
+
+_announced = False
+
+
+def announce_compile() -> None:
+    """Print `compile_notice` on stderr once per process, when there is one: a long run calls
+    it as it starts (after its settings were checked), so a user error stays one line."""
+    global _announced
+    notice = None if _announced else compile_notice()
+    if notice is not None:
+        print(notice, file=sys.stderr, flush=True)
+        _announced = True
 
 
 def compile_notice() -> str | None:

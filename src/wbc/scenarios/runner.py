@@ -76,12 +76,11 @@ def run_scenario(
     sim.reset()
     sim.settle(scenario.settle)
     dt = sim.dt
-    # the applied plant (plant_profile: a wbc.sim.plant.PlantProfile) is known here, before the
-    # controller is built, should the controller be told the nominal command delay
     ctrl = paper_stack(robot, zmp=scenario.zmp, dt=dt, zmp_gains=scenario.zmp_gains or None,
                        **scenario.controller)
     bot = FaultyRobot(sim, scenario.faults, seed=scenario.seed + 1) if scenario.faults else sim
-    supervisor = SafetySupervisor(ctrl, checks=checks)
+    # the supervisor expects the plant's own command delay (a real robot's driver knows it)
+    supervisor = SafetySupervisor(ctrl, checks=checks, nominal_delay=plant_profile.command_delay)
     state = bot.read()
     t_start = sim.time
     supervisor.reset(state, t=0.0, q_command=sim.q_ref)

@@ -13,7 +13,7 @@ from wbc.exceptions import FaultSpecError, WbcError
 from wbc.sim.faults import Fault
 from wbc.sim.plant import PLANT_NAMES, PlantError, PlantProfile
 
-DEFAULT_PLANT = "ideal"
+DEFAULT_PLANT = "default"
 """The plant a `Scenario` simulates unless told otherwise: ``"ideal"`` (the old plant: no
 delay, exact sensors and model) or ``"default"`` (the robot configuration's ``plant:`` profile,
 `wbc.sim.plant.PlantProfile.from_robot`). Ideal until the ZMP regulator is stable on the

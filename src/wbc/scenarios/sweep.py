@@ -188,8 +188,12 @@ class _Progress:
     """``sweep [#####     ] 42/272 runs  1m10s, ETA 2m30s`` on stderr (every 10 % off a tty)."""
 
     def __init__(self, total: int, enabled: bool = True):
+        from wbc.scenarios.progress import announce_compile
+
         self.total = max(total, 1)
         self.enabled = enabled
+        if enabled:
+            announce_compile()
         self.tty = sys.stderr.isatty()
         self.t0 = time.perf_counter()
         self._decile = -1

@@ -715,6 +715,8 @@ class LatencyMonitor:
         self._count = 0
         self._head = -1
         self.lag: int | None = None
+        #: the largest lag since a delay was detected (None: no delay detected)
+        self.worst: int | None = None
         self._tick = 0
         self._late = 0
         self._lost = 0
@@ -731,8 +733,10 @@ class LatencyMonitor:
 
     @property
     def beyond_margin(self) -> bool:
-        """The last measured lag exceeds what the regulator stands (``expected + tolerated``)."""
-        return self.lag is not None and self.lag > self.expected + self.tolerated
+        """The delay exceeds what the regulator stands (``expected + tolerated``): the largest
+        lag measured since the delay was detected (a still robot sends near-identical commands,
+        and the echo then matches a newer one than the one applied), until it clears."""
+        return self.worst is not None and self.worst > self.expected + self.tolerated
 
     def update(self, t: float, echo: np.ndarray | None) -> int | None:
         """Compare the held reference ``echo`` with the history (every `EVERY` ticks); returns
@@ -767,6 +771,7 @@ class LatencyMonitor:
             self._lost = 0
             self._late += every
             if self._late >= self.confirm:
+                self.worst = lag if self.worst is None else max(self.worst, lag)
                 fallback = DELAY_FALLBACK if self.beyond_margin else (
                     f"none: within the ZMP regulator's delay margin ({self.tolerated} ticks "
                     f"beyond the nominal {self.expected})")
@@ -778,6 +783,7 @@ class LatencyMonitor:
         if lag is not None and lag < self.expected + self.excess:
             self._ok += every
             if self._ok >= 200:
+                self.worst = None
                 self.log.clear(t, "control_delay", "command")
                 self.log.clear(t, "command_mismatch", "command")
         else:
