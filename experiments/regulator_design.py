@@ -1,7 +1,7 @@
 """The ZMP regulator's design: identify the servo-sway loop, choose the gains for a delay margin.
 
-1. Identification (closed-loop simulation on the default plant without its model error:
-   its sensors and its nominal command delay; regulator off):
+1. Identification (closed-loop simulation on the default plant's dynamics: its nominal command
+   delay and force-sensor lag, without model error or measurement noise; regulator off):
    a multisine (0.25-120 Hz, 4 s period, 5 periods, the first dropped) is injected as the
    CoM-reference offset ``u`` on one axis, then as a horizontal force ``F`` at the torso CoM;
    the frequency responses from ``u`` and ``F`` to the encoder CoM ``c`` and to the weighted
@@ -81,9 +81,12 @@ class _Injection(ZmpRegulator):
 def identify(axis: int, source: str, delay: int, periods: int = 5) -> dict[str, np.ndarray]:
     """Frequency responses from ``source`` ("u" or "F") on ``axis`` to c and ε."""
     robot = load_robot("hoap3")
-    # the default plant (its sensors and delay) with the controller's own model: the design is
-    # for the nominal robot; experiments/margins.py checks it against model error
-    plant = replace(PlantProfile.from_robot(robot), command_delay=delay, model_error=0.0)
+    # the default plant's dynamics (its delay, the force sensors' lag) with the controller's own
+    # model and without the measurement noise (quantisation, sensor noise and bias would swamp
+    # the small high-frequency lines; they enter the design as the noise budget instead):
+    # experiments/margins.py checks the design on the full plant, model error included
+    plant = replace(PlantProfile.from_robot(robot), command_delay=delay, model_error=0.0,
+                    encoder_resolution=0.0, force_noise_std=0.0, force_bias_std=0.0)
     sim = MujocoRobot(robot, plant=plant, seed=axis)
     sim.reset()
     sim.settle(1.0)

@@ -2,7 +2,8 @@
 the largest short (0.1 s) push survived in each direction and the largest forward force
 survived when sustained for 1.5 s, with and without sensor noise.
 
-    python experiments/stand_pushes.py                 # the three modes with their defaults
+    python experiments/stand_pushes.py                 # the three modes, default plant
+    python experiments/stand_pushes.py --plant ideal   # the same on the ideal plant
     python experiments/stand_pushes.py --quick         # recovery and sustained force only
     python experiments/stand_pushes.py --mode damping --gains '{"ki": 5}' --label old
 
@@ -42,7 +43,8 @@ def evaluate(mode: str, gains: dict, controller: dict, noise: dict, quick: bool,
     summary, lg = run_logged(stand(mode, 1.0 / SHORT, 0.0, **kw), checks=checks)
     quiet, lq = run_logged(stand(mode, 0.0, total=4.0, **kw), checks=checks)
     res = {
-        "mode": mode, "gains": gains, "controller": controller, "noise": bool(noise),
+        "mode": mode, "gains": gains, "controller": controller, "plant": noise.get("plant"),
+        "noise": "encoder_noise" in noise,
         "recovery_1Ns_forward_s": summary.get("zmp_recovery_time_s"),
         "fell_1Ns_forward": summary["fell"],
         "peak_after_push_mm": 1e3 * summary["zmp_err_peak_after_push_m"],
@@ -81,7 +83,10 @@ def main() -> None:
     ap.add_argument("--controller", default="{}", help="paper_stack keywords as JSON")
     ap.add_argument("--label", default="")
     ap.add_argument("--quick", action="store_true", help="no short-push bisections")
-    ap.add_argument("--noise", choices=["no", "yes", "both"], default="both")
+    ap.add_argument("--noise", choices=["no", "yes", "both"], default="no",
+                    help="yes: 0.3 N force and 0.5 mrad encoder noise on top of the plant's")
+    ap.add_argument("--plant", choices=["default", "ideal"], default="default",
+                    help="the simulated plant (the ideal one for comparison)")
     ap.add_argument("--no-checks", action="store_true",
                     help="run without the safety supervisor's plausibility checks (raw readings "
                          "to the controller; with noise the supervisor otherwise fades the "
@@ -90,7 +95,8 @@ def main() -> None:
     modes = args.mode or ["off", "paper", "damping"]
     gains = json.loads(args.gains)
     controller = json.loads(args.controller)
-    noises = {"no": [{}], "yes": [NOISE], "both": [{}, NOISE]}[args.noise]
+    noises = [dict(n, plant=args.plant)
+              for n in {"no": [{}], "yes": [NOISE], "both": [{}, NOISE]}[args.noise]]
     results = []
     for noise in noises:
         for mode in modes:
@@ -102,7 +108,9 @@ def main() -> None:
     print(table(["mode"] + [h for _, h, _ in cols], rows))
     print(f"\ngains {json.dumps(gains)}, controller {json.dumps(controller)}, "
           f"checks {'off' if args.no_checks else 'on'}")
-    path = save("stand_pushes" + (f"_{args.label}" if args.label else ""), results)
+    print(f"plant {args.plant}")
+    path = save("stand_pushes" + (f"_{args.label}" if args.label else "") + f"_{args.plant}",
+                results)
     log(f"wrote {path}")
 
 

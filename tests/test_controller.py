@@ -568,9 +568,9 @@ def test_zmp_integral_moves_the_com_back_under_a_forward_zmp(robot):
 
 
 def test_velocity_damping_needs_a_lagging_plant(robot):
-    """The damping term −kv·LP₁₀(ċ) on a kinematic loop: the CoM reaches its reference within
-    one tick, so the loop gain is ≈ kv·α/dt (α = 0.061 for 10 Hz at 1 kHz). Below 1 it is
-    stable; the default kv = 0.35 s on x (≈ 21) is not: it needs the servo and body lag of a
+    """The damping term −kv·LP₈(ċ) on a kinematic loop: the CoM reaches its reference within
+    one tick, so the loop gain is ≈ kv·α/dt (α = 0.049 for 8 Hz at 1 kHz). Below 1 it is
+    stable; the default kv = 0.35 s on x (≈ 17) is not: it needs the servo and body lag of a
     real robot or a dynamic simulation (docs/balance.md)."""
     def run(kv):
         ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": kv}, literal=True)

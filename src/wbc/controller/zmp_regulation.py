@@ -160,15 +160,16 @@ class DelayRobustDamping(ZmpRegulator):
 
     The default gains are the design of docs/balance.md (``experiments/regulator_design.py``):
     the loop from the CoM-reference offset through the servos to the encoder CoM, identified
-    on the simulated HOAP-3 at its nominal 2-tick command delay, is a lightly damped 1.3 Hz
-    sway on x and a stiff ≈ 5 Hz response on y that keeps gain up to its 28 Hz leg-contact
-    mode. Admissible gains keep ``DESIGN_DELAY_MARGIN`` ticks of delay margin beyond the
-    nominal delay and a sensitivity peak ≤ 2; on x, kv and the cut-off settle the ZMP fastest
-    after a 1 N·s push (into ±7 mm: the recovery band less a margin for sensor errors and
-    each foot's CoP offset), on y the same cut-off takes the largest admissible kv. The
-    previous gains
-    (kv = 0.8 s on both axes, 20 Hz) crossed over at 80 Hz on y with a negative margin at
-    2 ticks: with 1 tick of delay they rocked at 28 Hz, as the identified loop predicts.
+    on the simulated HOAP-3's dynamics at its nominal 2-tick command delay, is a lightly
+    damped 1.3 Hz sway on x and a stiff ≈ 5 Hz response on y that keeps gain up to its 28 Hz
+    leg-contact mode. Admissible gains keep ``DESIGN_DELAY_MARGIN`` ticks of delay margin
+    beyond the nominal delay, a sensitivity peak ≤ 2 and an injection of at most 0.2 mm from
+    the encoder quantisation; on x, kv and the cut-off settle the ZMP fastest after a 1 N·s
+    push (into ±7 mm: the recovery band less a margin for sensor errors and each foot's CoP
+    offset), on y the same cut-off takes the largest admissible kv. Result: kv (0.35, 0.2) s
+    at 8 Hz, extra delay margins 14 and 6.5 ticks. The previous gains (kv = 0.8 s on both
+    axes, 20 Hz) crossed over at 80 Hz on y, unstable at 2 ticks: with 1 tick of delay they
+    rocked at 28 Hz, as the identified loop predicts.
     ``delay_margin`` [ticks]: what the safety supervisor reads (it fades the regulator out
     only beyond the nominal delay plus this).
     """
@@ -177,8 +178,8 @@ class DelayRobustDamping(ZmpRegulator):
 
     def __init__(
         self,
-        kv: float | tuple[float, float] = (0.35, 0.15),
-        velocity_cutoff_hz: float | tuple[float, float] = 10.0,
+        kv: float | tuple[float, float] = (0.35, 0.2),
+        velocity_cutoff_hz: float | tuple[float, float] = 8.0,
         ki: float | tuple[float, float] = (0.0, 0.0),
         tau: float = 5.0,
         ell_max: float | tuple[float, float] = 0.015,
