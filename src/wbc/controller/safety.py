@@ -19,7 +19,8 @@ a watchdog.
    inconsistent with the robot's weight, swapped feet) → the implausible feet's ZMP term is
    dropped.
 5. the controller's own tick on the checked inputs; a non-finite command (never seen) holds
-   the previous one.
+   the previous one. Its ZMP measurement feeds `wbc.sensing.limit_cycle.LimitCycleMonitor`:
+   sustained rocking is a ``limit_cycle`` fault, and the ZMP regulator is faded out.
 6. **fall detection** (`FallDetector`): the torso tilt from the IMU (accelerometer and gyro,
    complementary filter), and the CoM projected along gravity onto the sole plane against the
    support polygon of the soles. A fall puts the supervisor in its **safe state**: the task
@@ -46,6 +47,7 @@ from wbc import kernels
 from wbc.controller.controller import WholeBodyController
 from wbc.exceptions import SafetyConfigError, WbcError
 from wbc.model.robot import SIDES
+from wbc.sensing.limit_cycle import LimitCycleMonitor
 from wbc.sensing.plausibility import (
     EncoderPlausibility,
     FaultLog,
@@ -96,7 +98,7 @@ class RegulatorGate:
 
 #: faults during which the ZMP regulator is faded out (a command delay only beyond the
 #: regulator's delay margin: `LatencyMonitor.beyond_margin`)
-REGULATOR_OFF_FAULTS = ("encoder_noise",)
+REGULATOR_OFF_FAULTS = ("encoder_noise", "limit_cycle")
 
 
 class Watchdog:
@@ -436,6 +438,7 @@ class SafetySupervisor:
                                       **({"expected": int(nominal_delay), "tolerated": margin}
                                          | dict(latency or {})))
         self.fall = FallDetector(robot, self.dt, **(jit | dict(fall or {})))
+        self.limit_cycle = LimitCycleMonitor(w, self.dt, log=self.faults)
         self.watchdog = Watchdog(self.dt if budget is None else budget)
         self.q_ref = robot.posture()
         self.safe_state: dict[str, Any] | None = None
@@ -458,6 +461,7 @@ class SafetySupervisor:
         self.encoders.reset(state.q)
         self.forces.reset()
         self.fall.reset(state.accel)
+        self.limit_cycle.reset()
         if self.gate is not None:
             self.gate.scale = self.gate.target = 1.0
         self.safe_state = None
@@ -548,6 +552,8 @@ class SafetySupervisor:
         for code in self.controller.info.faults:
             log.report(t, code, "controller", "reported by WholeBodyController.step",
                        "previous command held" if code.startswith("encoder") else "Δq = 0")
+        if self.checks:
+            self.limit_cycle.update(t, self.controller.info.zmp)
         # 6. falls
         reason = self.fall.update(self.controller.kin, state.gyro, state.accel)
         if reason is not None:

@@ -1,0 +1,93 @@
+"""Online detection of a sustained limit cycle from the foot sensors (a ``limit_cycle`` fault).
+
+A regulator that is unstable on the plant it runs on (a command delay beyond its design, a
+servo softer than modelled) makes the robot rock: each foot's ZMP swings to the sensor lines
+and the weight goes from foot to foot, tens of times a second. The offline check of a run
+(`wbc.scenarios.metrics.oscillation`) judges the last second; this monitor sees it while it
+happens, so that the safety supervisor can fade the regulator out.
+
+Each tick it takes each foot's ZMP (x, y) and the load difference ``W_left − W_right``,
+removes what moves slower than ``cutoff_hz`` (a first-order high-pass: the sway after a push,
+a weight shift, a squat are below 2 Hz; the delay limit cycles seen are at 20–30 Hz) and keeps
+an exponential mean square over ``tau``. A limit cycle is reported when the RMS of a foot's
+ZMP exceeds ``zmp_rms`` [m], or that of the load difference ``load_rms`` × the weight, for
+``confirm`` [s] in a row (a push's onset is shorter); it clears after ``clear`` [s] below half
+the thresholds.
+"""
+
+from __future__ import annotations
+
+import math
+
+from wbc.sensing.plausibility import FaultLog
+from wbc.sensing.zmp import ZmpMeasurement
+
+__all__ = ["LIMIT_CYCLE_FALLBACK", "LimitCycleMonitor"]
+
+LIMIT_CYCLE_FALLBACK = "ZMP regulator faded out (a rocking robot is an unstable balance loop)"
+
+
+class LimitCycleMonitor:
+    """See the module docstring. weight [N]: the robot's weight; dt [s]: the tick."""
+
+    def __init__(self, weight: float, dt: float, *, log: FaultLog | None = None,
+                 cutoff_hz: float = 10.0, tau: float = 0.05, zmp_rms: float = 0.003,
+                 load_rms: float = 0.07, confirm: float = 0.5, clear: float = 1.0):
+        self.log = log if log is not None else FaultLog()
+        self.dt = float(dt)
+        self._a = 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * dt)  # low-pass of the high-pass
+        self._b = 1.0 - math.exp(-dt / tau)
+        self.zmp_rms, self.load_rms = float(zmp_rms), float(load_rms) * float(weight)
+        self.confirm, self.clear = float(confirm), float(clear)
+        self.reset()
+
+    def reset(self) -> None:
+        self._slow = [math.nan] * 5  # low-passed: left x, y, right x, y, load difference
+        self._ms = [0.0] * 5
+        self._above = 0.0
+        self._below = 0.0
+        self.active = False
+
+    @property
+    def rms(self) -> tuple[float, ...]:
+        """RMS of the fast part: left ZMP x, y [m], right ZMP x, y [m], load difference [N]."""
+        return tuple(math.sqrt(m) for m in self._ms)
+
+    def update(self, t: float, zmp: ZmpMeasurement | None) -> bool:
+        """Take this tick's ZMP measurement; returns whether a limit cycle is active."""
+        if zmp is None:
+            return self.active
+        values = (zmp.zmp_left[0], zmp.zmp_left[1], zmp.zmp_right[0], zmp.zmp_right[1],
+                  zmp.w_left - zmp.w_right)
+        valid = (zmp.left_valid, zmp.left_valid, zmp.right_valid, zmp.right_valid, True)
+        a, b = self._a, self._b
+        for i in range(5):
+            x = float(values[i])
+            if not (valid[i] and math.isfinite(x)):
+                continue
+            slow = self._slow[i]
+            if slow != slow:  # first sample: no transient
+                self._slow[i] = x
+                continue
+            slow += a * (x - slow)
+            self._slow[i] = slow
+            fast = x - slow
+            self._ms[i] += b * (fast * fast - self._ms[i])
+        zmp2, load2 = self.zmp_rms * self.zmp_rms, self.load_rms * self.load_rms
+        level = max(max(self._ms[:4]) / zmp2, self._ms[4] / load2)  # 1 at the threshold
+        if level > 1.0:
+            self._above += self.dt
+            self._below = 0.0
+        elif level < 0.25:
+            self._below += self.dt
+            self._above = 0.0
+        if not self.active and self._above >= self.confirm:
+            self.active = True
+            r = self.rms
+            self.log.report(t, "limit_cycle", "forces",
+                            f"sustained rocking: fast ZMP RMS up to {1e3 * max(r[:4]):.1f} mm, "
+                            f"load difference RMS {r[4]:.0f} N", LIMIT_CYCLE_FALLBACK)
+        elif self.active and self._below >= self.clear:
+            self.active = False
+            self.log.clear(t, "limit_cycle", "forces")
+        return self.active
