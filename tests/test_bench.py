@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+import pytest
+
+from wbc import kernels
+from wbc.bench import make_controller
 from wbc.cli import main
+from wbc.solver import recursive
 
 
 def test_bench_json_has_the_promised_fields(capsys):
@@ -12,15 +18,23 @@ def test_bench_json_has_the_promised_fields(capsys):
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["ticks"] == 60
-    for key in ("tick_us_median", "tick_us_p99", "tick_us_max", "kinematics_us_median",
-                "tasks_us_median", "solve_us_median", "limits_us_median"):
-        assert out[key] > 0.0, key
-    assert set(out["stages_us_median"]) == {"kinematics", "tasks", "solve", "limits"}
-    assert set(out["baselines"]) == {"numpy", "reference"}
-    assert out["baselines"]["numpy"]["speedup_median"] > 0.0
+    stages = out["stages_us_median"]
+    assert set(stages) == {"kinematics", "tasks", "solve", "limits"}
+    for s, v in stages.items():
+        assert out[f"{s}_us_median"] == v
+    assert sum(stages.values()) <= out["tick_us_max"]  # the stages are parts of a tick
+    assert set(out["baselines"]) == {"numpy"}
+    assert set(out["stacks"]) == {"paper", "default", "hands"}
+    assert [out["stacks"][k]["tasks"] for k in ("paper", "default", "hands")] == [3, 5, 7]
+    assert out["stacks"]["paper"]["tick_us_median"] == out["tick_us_median"]
+    hands = out["stacks"]["hands"]
+    assert hands["ratio_median"] == pytest.approx(
+        hands["tick_us_median"] / out["stacks"]["default"]["tick_us_median"])
     assert set(out["closed_loop"]) == {"stand_three", "squat_three", "stand_default",
                                        "squat_default"}
-    assert all(c["real_time_factor"] > 0.0 for c in out["closed_loop"].values())
+    for c in out["closed_loop"].values():  # 0.05 s simulated at 1 kHz, standing
+        assert not c["fell"] and c["simulated_s"] == pytest.approx(0.05)
+        assert c["real_time_factor"] == pytest.approx(c["simulated_s"] / c["wall_s"])
 
 
 def test_bench_table_and_bad_options(capsys):
@@ -28,4 +42,36 @@ def test_bench_table_and_bad_options(capsys):
                  "--no-default-stack", "--sim-seconds", "0"]) == 0
     text = capsys.readouterr().out
     assert "ours (compiled kernels)" in text and "stages of ours" in text
+    assert "stacks" not in text and "NumPy path" not in text
     assert main(["bench", "--ticks", "0"]) == 2
+
+
+@pytest.mark.skipif(not kernels.ENABLED, reason="compiled kernels off")
+def test_hands_stack_runs_on_the_compiled_solver(robot, monkeypatch):
+    """Six task levels (the default stack and both hands) solve on the compiled path: with
+    the NumPy reference solver made to fail, the ticks still run, and give the reference's
+    commands."""
+    fast = make_controller(robot, "hands")
+    ref = make_controller(robot, "hands", "numpy")
+    assert [t.name for t in fast.tasks][-3:] == ["l_hand_tip_position", "r_hand_tip_position",
+                                                "joint_limits"]
+    q_fast, q_ref = robot.posture(), robot.posture()
+    for c in (fast, ref):
+        c.reset(robot.posture())
+        c.task("l_hand_tip_position").p_desired += np.array([0.02, 0.0, 0.03])
+    commands = []
+    for k in range(30):
+        with monkeypatch.context() as m:
+            for name in ("solve_recursive", "solve_in_range"):
+                m.setattr(recursive, name, _fail)
+            q_fast = fast.step(k * 0.001, q_fast).copy()
+        with kernels.disabled():
+            q_ref = ref.step(k * 0.001, q_ref).copy()
+        commands.append((q_fast, q_ref))
+    for a, b in commands:
+        np.testing.assert_allclose(a, b, atol=1e-10, rtol=0)
+    assert np.abs(commands[-1][0] - robot.posture()).max() > 1e-3  # the hand task moved it
+
+
+def _fail(*args, **kwargs):
+    raise AssertionError("the NumPy reference solver ran")

@@ -25,7 +25,7 @@ from wbc.exceptions import FrameNotFound, InvalidReference
 from wbc.model import Kinematics
 from wbc.sensing.filters import FilteredDerivative
 from wbc.sensing.zmp import HOAP3_SENSOR_XY, ZmpEstimator
-from wbc.solver import RecursiveSolver, StackLevel, solve_recursive
+from wbc.solver import RANGE_TOL, RecursiveSolver, StackLevel, solve_in_range, solve_recursive
 from wbc.tasks import (
     ComTask,
     FrameTask,
@@ -186,7 +186,8 @@ def test_solver_kernel_with_a_damped_com_keeps_exact_projectors(robot):
     np.testing.assert_allclose(dq, ref.dq, atol=TOL, rtol=0)
     np.testing.assert_allclose(J_com @ dq, J_com @ ref.dq_levels[1], atol=1e-9)
     rows = sum(lv.jacobian.shape[0] for lv in levels[:-1])
-    P = np.eye(robot.n) - fast._Jpt[:rows].T @ fast._Jt[:rows]
+    Jt, Jpt = fast._stacks()
+    P = np.eye(robot.n) - Jpt[:rows].T @ Jt[:rows]
     np.testing.assert_allclose(P @ P, P, atol=1e-9)
     np.testing.assert_allclose(J_com @ P, 0.0, atol=1e-9)
     with kernels.disabled():
@@ -297,22 +298,15 @@ def test_limits_kernel_matches_numpy(robot):
     assert not fast._apply_limits_jit(q0, np.full(robot.n, np.nan))  # left to the NumPy path
 
 
-def _range_loop(ctrl, q, levels):
-    """``_solve_in_range`` by its Python loop (the fused kernel switched off), Δq copied."""
-    solver = ctrl.solver
-    solver.solve_in_range = lambda *args: None
-    try:
-        return ctrl._solve_in_range(q, levels).copy(), ctrl.info.range_locked
-    finally:
-        del solver.solve_in_range
-
-
-@pytest.mark.parametrize("levels_used", [0, 1, 2, 3, 4])
-def test_range_check_kernel_matches_the_loop(robot, levels_used):
-    """The fused solve + range check (``RecursiveSolver.solve_in_range``) against the Python
-    loop of ``_solve_in_range`` with the compiled solver (the same arithmetic: equal) and
-    against the NumPy path, near the joint limits, where one to several joints are held, over
-    0 to 4 task levels and the identity level."""
+@pytest.mark.parametrize("levels_used", [0, 1, 2])
+def test_range_lock_matches_the_reference(robot, levels_used):
+    """The compiled solve with the range lock (one call) against the reference
+    ``solve_in_range`` (``solve_recursive``, n × n projectors) near the joint limits, where
+    one to several joints are held, over 0 to 2 task levels and the identity level; and the
+    controller's NumPy path is that reference. (More HOAP-3 levels at random postures on the
+    limits, with up to 25 joints held, leave projected singular values at the rank threshold,
+    1e-11 to 1e-10, where rounding decides the rank: the random stacks of ``test_solver``
+    check any depth.)"""
     rng = np.random.default_rng(7)
     fast = paper_stack(robot, zmp="off", literal=True)
     with kernels.disabled():
@@ -329,20 +323,17 @@ def test_range_check_kernel_matches_the_loop(robot, levels_used):
         kin.update(q)
         jacobians = [kin.relative_foot_jacobian(), kin.com_jacobian(),
                      kin.frame_jacobian("l_hand_tip")[:3],
-                     kin.frame_jacobian("r_hand_tip")[:3]][:levels_used]
+                     ][:levels_used]
         levels = [StackLevel(J, rng.normal(0, 0.02 * size, J.shape[0])) for J in jacobians]
         levels.append(StackLevel(None, rng.normal(0, 0.05 * size, robot.n)))
         got = fast._solve_in_range(q, levels).copy()
         held = fast.info.range_locked
-        loop, loop_held = _range_loop(fast, q, levels)
-        assert np.array_equal(got, loop) and held == loop_held
-        with kernels.disabled():
-            expected = ref._solve_in_range(q, levels)
-        if levels_used <= 2:  # (with the hands, random postures at the limits make stacks
-            # so ill-conditioned that the compiled solver itself, as before, agrees with
-            # NumPy only to ≈ 1e-6: equality with the loop is what the fused kernel adds)
-            np.testing.assert_allclose(got, expected, atol=TOL, rtol=0)
-            assert held == ref.info.range_locked
+        expected, expected_held = solve_in_range(levels, robot.n, q, robot.lower, robot.upper)
+        numpy_path = ref._solve_in_range(q, levels)
+        np.testing.assert_array_equal(numpy_path, expected)
+        assert ref.info.range_locked == expected_held
+        assert held == expected_held
+        np.testing.assert_allclose(got, expected, atol=TOL, rtol=0)
         held_counts.add(held)
     assert 0 in held_counts and max(held_counts) >= 3  # no joint held, and several at once
 
@@ -414,12 +405,12 @@ def _waist_stack(robot, kin, q, overshoot, rng):
 
 @pytest.mark.parametrize("overshoot", [5e-13, -2e-13, 1e-6])
 def test_range_check_sets_a_rounding_overshoot_onto_the_limit(robot, overshoot):
-    """A step that leaves the range by rounding only (≤ ``kernels.RANGE_TOL``: a task holding
+    """A step that leaves the range by rounding only (≤ ``RANGE_TOL``: a task holding
     a joint at its limit) lands on the limit with no lock level and no second solve: the
     command of the same stack with the task's target on the limit (to rounding). A lock level
     there would instead switch, on the sign of the rounding, to another solution (the lock
     changes how the damped CoM level is solved: 1e-3 rad here). A real overshoot is still held
-    by the lock level. The fused kernel, the Python loop and the NumPy path agree; the range
+    by the lock level. The compiled path and the reference agree; the range
     holds."""
     fast = paper_stack(robot, zmp="off", literal=True)
     with kernels.disabled():
@@ -432,14 +423,12 @@ def test_range_check_sets_a_rounding_overshoot_onto_the_limit(robot, overshoot):
     levels, w = _waist_stack(robot, kin, q, overshoot, np.random.default_rng(11))
     got = fast._solve_in_range(q, levels).copy()
     held = fast.info.range_locked
-    loop, loop_held = _range_loop(fast, q, levels)
-    with kernels.disabled():
-        expected = ref._solve_in_range(q, levels)
-    assert np.array_equal(got, loop) and held == loop_held == ref.info.range_locked
+    expected = ref._solve_in_range(q, levels)
+    assert held == ref.info.range_locked
     np.testing.assert_allclose(got, expected, atol=TOL, rtol=0)
-    assert held == (1 if overshoot > kernels.RANGE_TOL else 0)
+    assert held == (1 if overshoot > RANGE_TOL else 0)
     assert q[w] + got[w] >= robot.lower[w]
-    if overshoot > kernels.RANGE_TOL:  # held by a lock level above all tasks
+    if overshoot > RANGE_TOL:  # held by a lock level above all tasks
         J_lock = np.zeros((1, robot.n))
         J_lock[0, w] = 1.0
         locked = fast.solver.solve([StackLevel(J_lock, robot.lower[[w]] - q[[w]]), *levels])

@@ -21,6 +21,7 @@ from wbc.solver import (
     damped_gain,
     damped_pinv,
     max_gain,
+    solve_in_range,
     solve_recursive,
 )
 
@@ -648,6 +649,44 @@ def test_fast_solver_matches_reference_at_every_depth(depth: int, jit: bool) -> 
                               rank_deficient=k % 3 == 0)
         np.testing.assert_allclose(solver.solve(levels), solve_recursive(levels, N).dq,
                                    atol=1e-10, rtol=0)
+
+
+@pytest.mark.parametrize("depth", range(1, 9))
+def test_compiled_solver_matches_reference_at_any_depth(depth: int) -> None:
+    """1 to 8 task levels, full rank, rank-deficient or with a singular value in the damping
+    zone, with and without the identity level: the compiled solver (one call for any depth)
+    gives ``solve_recursive``'s Δq."""
+    rng = np.random.default_rng(300 + depth)
+    solver = RecursiveSolver(N, max_rows=4, jit=True)
+    for k in range(12):
+        levels = random_stack(rng, depth, max_total_rows=N, identity_last=bool(k % 2),
+                              rank_deficient=k % 3 == 1, near_singular=k % 3 == 2)
+        ref = solve_recursive(levels, N).dq
+        np.testing.assert_allclose(solver.solve(levels), ref, rtol=0,
+                                   atol=(1e-10 if k % 3 != 2 else 1e-8) * max(1.0, np.abs(ref).max()))
+
+
+@pytest.mark.parametrize("depth", range(0, 9))
+def test_compiled_range_lock_matches_reference(depth: int) -> None:
+    """The range lock (joints the step drives out of range held by a level above all tasks,
+    then solved again) in the compiled solver against the reference ``solve_in_range``: the
+    same joints held, Δq to 1e-10, and the held joints exactly on their clipped targets."""
+    rng = np.random.default_rng(400 + depth)
+    solver = RecursiveSolver(N, jit=True)
+    held_counts = set()
+    for k in range(12):
+        levels = random_stack(rng, depth, max_total_rows=max(2 * depth, 14),
+                              identity_last=depth == 0 or bool(k % 2))
+        levels = [StackLevel(J, 0.02 * e) for J, e in levels]
+        lower = -rng.uniform(0.01, 0.3, N)
+        upper = rng.uniform(0.01, 0.3, N)
+        q = rng.uniform(lower, upper)
+        dq_ref, held_ref = solve_in_range(levels, N, q, lower, upper)
+        dq, held = solver.solve_in_range(levels, q, lower, upper)
+        assert held == held_ref
+        np.testing.assert_allclose(dq, dq_ref, atol=1e-10, rtol=0)
+        held_counts.add(held)
+    assert max(held_counts) >= 1
 
 
 def test_compiled_solver_takes_views_lists_and_other_layouts() -> None:

@@ -16,10 +16,13 @@ The machine is noisy (2 shared cores), so absolute figures move from run to run;
 stable is the ratio to the baselines measured *in the same run*, interleaved block by block
 with ours so that load changes hit them alike:
 
-- ``numpy``: the same controller on its plain NumPy path (``jit=False``: what the tick was
-  before the compiled kernels);
-- ``reference``: the NumPy path with the reference solver ``wbc.solver.solve_recursive``
-  (explicit n×n projectors).
+- ``numpy``: the same controller on its plain NumPy path (``jit=False``: the reference
+  solver ``wbc.solver.solve_recursive``, explicit n×n projectors).
+
+Three stacks run interleaved with it (``stacks`` in the JSON): ``paper`` (the tick above),
+``default`` (``paper_stack(robot)``: posture and pelvis tasks, sag compensation) and ``hands``
+(the default plus both hands' position tasks, ``FrameTask("l_hand_tip", "position")`` and
+``FrameTask("r_hand_tip", "position")`` added with ``add_task``: six task levels).
 
 The closed-loop real-time factor (simulated seconds per wall second) is measured on a lean
 loop: read the simulated sensors, ``step`` the controller, command, step MuJoCo, with no
@@ -46,7 +49,7 @@ from wbc import kernels
 from wbc.controller import STAGES, SquatReference, WholeBodyController, paper_stack
 from wbc.model import load_robot
 from wbc.model.robot import RobotModel
-from wbc.solver import solve_recursive
+from wbc.tasks import FrameTask
 
 __all__ = ["add_arguments", "run"]
 
@@ -61,10 +64,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--warmup", type=int, default=1_000,
                         help="untimed ticks first (default 1000)")
     parser.add_argument("--no-baseline", action="store_true",
-                        help="time only our tick (no NumPy and reference-solver baselines)")
+                        help="time only our tick (no NumPy-path baseline)")
     parser.add_argument("--no-default-stack", action="store_true",
-                        help="do not also time the default paper_stack (posture tasks, sag "
-                        "compensation)")
+                        help="time only the paper's stack (not the default and hands stacks)")
     parser.add_argument("--sim-seconds", type=float, default=5.0,
                         help="simulated seconds of each closed-loop run (0: skip; default 5)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead")
@@ -85,31 +87,26 @@ def _forces(robot: RobotModel, k: int) -> dict[str, np.ndarray]:
     return out
 
 
-class _ReferenceSolver:
-    """``solve_recursive`` (explicit projectors) behind the ``RecursiveSolver`` interface."""
-
-    def __init__(self, n: int, damping: float, threshold: float, rank_tol: float) -> None:
-        self.n, self.damping, self.threshold, self.rank_tol = n, damping, threshold, rank_tol
-
-    def solve(self, levels: Any) -> np.ndarray:
-        return solve_recursive(levels, self.n, self.damping, self.threshold, self.rank_tol).dq
+STACKS = ("paper", "default", "hands")
+"""The stacks ``wbc bench`` times side by side (see the module docstring)."""
 
 
-def make_controller(robot: RobotModel, stack: str = "three", variant: str = "ours"
+def make_controller(robot: RobotModel, stack: str = "paper", variant: str = "ours"
                     ) -> WholeBodyController:
-    """The controller timed: ``stack`` "three" (the paper's) or "default" (``paper_stack``'s
-    defaults); ``variant`` "ours", "numpy" (``jit=False``) or "reference" (also
-    ``solve_recursive``)."""
-    literal = stack == "three"
+    """The controller timed: ``stack`` one of ``STACKS``; ``variant`` "ours" or "numpy"
+    (built with the compiled kernels off: the NumPy reference path)."""
+
+    def build() -> WholeBodyController:
+        ctrl = paper_stack(robot, zmp="damping", literal=stack == "paper")
+        if stack == "hands":
+            ctrl.add_task(FrameTask("l_hand_tip", "position"))
+            ctrl.add_task(FrameTask("r_hand_tip", "position"))
+        return ctrl
+
     if variant == "ours":
-        ctrl = paper_stack(robot, zmp="damping", literal=literal)
-    else:
-        with kernels.disabled():  # every part built here takes the NumPy path
-            ctrl = paper_stack(robot, zmp="damping", literal=literal)
-        if variant == "reference":
-            s = ctrl.solver
-            ctrl.solver = _ReferenceSolver(robot.n, s.damping, s.threshold, s.rank_tol)
-    return ctrl
+        return build()
+    with kernels.disabled():  # every part built here takes the NumPy path
+        return build()
 
 
 @dataclass
@@ -306,11 +303,11 @@ def run(args: argparse.Namespace) -> int:
             print(f"  ... {text}", file=sys.stderr, flush=True)
 
     robot = load_robot("hoap3")
-    variants = [("ours", "three", "ours")]
+    variants = [("ours", "paper", "ours")]
     if not args.no_baseline:
-        variants += [("numpy", "three", "numpy"), ("reference", "three", "reference")]
+        variants.append(("numpy", "paper", "numpy"))
     if not args.no_default_stack:
-        variants.append(("default_stack", "default", "ours"))
+        variants += [("default", "default", "ours"), ("hands", "hands", "ours")]
     say("compiling / loading the kernels and warming up")
     ticks = time_ticks(robot, args.ticks, args.warmup, variants, progress=say)
     ours = ticks["ours"]
@@ -329,7 +326,7 @@ def run(args: argparse.Namespace) -> int:
     for s, v in ours["stages_us_median"].items():
         result[f"{s}_us_median"] = v
     baselines = {}
-    for name in ("numpy", "reference"):
+    for name in ("numpy",):
         if name in ticks:
             b = ticks[name]
             baselines[name] = {
@@ -339,11 +336,22 @@ def run(args: argparse.Namespace) -> int:
                 "speedup_p99": b["tick_us"]["p99"] / ours["tick_us"]["p99"],
             }
     result["baselines"] = baselines
-    if "default_stack" in ticks:
-        d = ticks["default_stack"]
-        result["default_stack"] = {
-            "tasks": d["tasks"], "tick_us": d["tick_us"], "stages_us_median": d["stages_us_median"],
-        }
+    stacks = {}
+    for name in STACKS:
+        d = ticks.get("ours" if name == "paper" else name)
+        if d is not None:
+            stacks[name] = {
+                "tasks": d["tasks"], "tick_us_median": d["tick_us"]["median"],
+                "tick_us_p99": d["tick_us"]["p99"], "tick_us": d["tick_us"],
+                "stages_us_median": d["stages_us_median"],
+            }
+    for name in ("default", "hands"):
+        if name in stacks:
+            base = stacks["paper" if name == "default" else "default"]
+            stacks[name]["ratio_median"] = stacks[name]["tick_us_median"] / base["tick_us_median"]
+    result["stacks"] = stacks
+    result["stacks_note"] = ("ratio_median: default / paper, hands / default (targets 1.6, "
+                             "1.3); interleaved in one run")
     loops: dict[str, Any] = {}
     if args.sim_seconds > 0:
         for stack in ("three", "default"):
@@ -376,8 +384,7 @@ def format_report(r: dict[str, Any]) -> str:
         f"  {'ours (compiled kernels)':<44}{r['tick_us_median']:>8.1f}{r['tick_us_p99']:>8.1f}"
         f"{r['tick_us_max']:>9.0f}{r['tick_us_mean']:>8.1f}{1.0:>8.2f}",
     ]
-    names = {"numpy": "NumPy path (jit=False)",
-             "reference": "NumPy + solve_recursive (n x n projectors)"}
+    names = {"numpy": "NumPy path (jit=False, solve_recursive)"}
     for key, b in r["baselines"].items():
         s = b["tick_us"]
         lines.append(f"  {names[key]:<44}{s['median']:>8.1f}{s['p99']:>8.1f}{s['max']:>9.0f}"
@@ -387,12 +394,13 @@ def format_report(r: dict[str, Any]) -> str:
     for key, b in r["baselines"].items():
         lines.append(f"  stages of {key:<9} [us, median]: "
                      + ", ".join(f"{k} {v:.1f}" for k, v in b["stages_us_median"].items()))
-    if "default_stack" in r:
-        d = r["default_stack"]
-        s = d["tick_us"]
-        lines += ["", f"  default paper_stack ({d['tasks']} tasks, posture, sag compensation): "
-                  f"median {s['median']:.1f} us, p99 {s['p99']:.1f} us; stages "
-                  + ", ".join(f"{k} {v:.1f}" for k, v in d["stages_us_median"].items())]
+    if len(r["stacks"]) > 1:
+        lines += ["", "  stacks (interleaved; ratio: default / paper, hands / default):"]
+        for key, d in r["stacks"].items():
+            ratio = f", ratio {d['ratio_median']:.2f}" if "ratio_median" in d else ""
+            lines.append(f"    {key:<8}{d['tasks']} tasks: median {d['tick_us_median']:.1f} us, "
+                         f"p99 {d['tick_us_p99']:.1f} us{ratio}; stages "
+                         + ", ".join(f"{k} {v:.1f}" for k, v in d["stages_us_median"].items()))
     if r["closed_loop"]:
         lines += ["", f"  closed loop ({r['closed_loop_note']}):"]
         for key, c in r["closed_loop"].items():

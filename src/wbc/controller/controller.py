@@ -41,10 +41,10 @@ class TickInfo:
 
     ``timings_ns``: duration of each stage of ``STAGES`` [ns] ("solve" includes the range
     check, "limits" the sag offsets, the start fade and the command limits);
-    ``saturated``: joints whose command was clamped by a
-    position limit this tick; ``range_locked``: joints held at their range limit by a lock
-    level of the solver this tick (``_solve_in_range``; a joint the step leaves its range by
-    rounding only is set onto the limit without one and is not counted); ``speed_scale``
+    ``saturated``: joints whose command was clamped by a position limit this tick;
+    ``range_locked``: joints held at their range limit by a lock level of the solver this
+    tick (``RecursiveSolver.solve_in_range``; a joint the step leaves its range by rounding
+    only is set onto the limit without one and is not counted); ``speed_scale``
     (≤ 1): the factor the whole change of command was scaled by to respect the joint speeds;
     ``faults``: what went wrong (encoder NaN, solver failure), empty on a clean tick.
     ``zmp``: the ZMP measurement of
@@ -110,9 +110,6 @@ class WholeBodyController:
         self._max_step = robot.velocity_limit * self.dt
         self._shape = (robot.n,)
         self._dq_total = np.zeros(robot.n)
-        self._range_target = np.zeros(robot.n)
-        self._range_over = np.zeros(robot.n, dtype=bool)
-        self._range_above = np.zeros(robot.n, dtype=bool)
         self._ctx = TickContext(dt=self.dt)
         self._started = False
         self._start: tuple[float, float, np.ndarray | None] | None = None
@@ -322,55 +319,12 @@ class WholeBodyController:
         return self.q_ref
 
     def _solve_in_range(self, q: np.ndarray, levels: list) -> np.ndarray:
-        """Solve the stack; joints the step would drive past their range are held at their
-        limit by a level above all tasks, and the stack is solved again in what is left.
-
-        Clamping the step joint by joint afterwards would break the priority of the higher
-        tasks (a hand task above an out-of-reach CoM target then moves); this keeps it, and
-        costs a second solve only on ticks where a joint reaches its range. A step that leaves
-        the range by rounding only (≤ ``kernels.RANGE_TOL``, e.g. a task holding a joint at its
-        limit) is set onto the limit instead: that changes Δq by at most the tolerance, below
-        what the second solve itself would change by rounding, and costs no solve.
-
-        On the compiled path the whole loop is one call (``RecursiveSolver.solve_in_range``)
-        and Δq is the solver's buffer, valid until its next solve.
-        """
-        lower, upper = self.robot.lower, self.robot.upper
-        solver = self.solver
-        if self.jit and type(solver) is RecursiveSolver:  # not a stand-in or a subclass
-            fused = solver.solve_in_range(levels, q, lower, upper)
-            if fused is not None:
-                dq, self.info.range_locked = fused
-                return dq
-        dq = solver.solve(levels)
-        target, over, above = self._range_target, self._range_over, self._range_above
-        tol = kernels.RANGE_TOL
-        lower_tol, upper_tol = lower - tol, upper + tol
-        locked = None
-        for _ in range(3):
-            np.add(q, dq, out=target)
-            np.less(target, lower_tol, out=over)
-            np.greater(target, upper_tol, out=above)
-            over |= above
-            if locked is not None:
-                over |= locked
-            if not over.any() or (locked is not None and np.array_equal(over, locked)):
-                break
-            locked = over.copy()
-            idx = np.flatnonzero(locked)
-            J_lock = np.zeros((idx.size, self.robot.n))
-            J_lock[np.arange(idx.size), idx] = 1.0
-            e_lock = np.clip(target[idx], lower[idx], upper[idx]) - q[idx]
-            dq = self.solver.solve([StackLevel(J_lock, e_lock), *levels])
-        np.add(q, dq, out=target)  # rounding only, on a joint not held: onto the limit
-        low = (target < lower) & (target >= lower_tol)
-        high = (target > upper) & (target <= upper_tol)
-        if locked is not None:
-            low &= ~locked
-            high &= ~locked
-        dq[low] = lower[low] - q[low]
-        dq[high] = upper[high] - q[high]
-        self.info.range_locked = 0 if locked is None else int(np.count_nonzero(locked))
+        """Solve the stack with the range lock (``RecursiveSolver.solve_in_range``: joints the
+        step would drive past their range are held at their limit by a level above all tasks,
+        which keeps the priority of the higher tasks). On the compiled path Δq is the solver's
+        buffer, valid until its next solve."""
+        dq, self.info.range_locked = self.solver.solve_in_range(
+            levels, q, self.robot.lower, self.robot.upper)
         return dq
 
     def _levels(self, tasks: list[Task], computed: dict[int, StackLevel]) -> list[StackLevel]:

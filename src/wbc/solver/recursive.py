@@ -33,9 +33,10 @@ order), the damped task only tracks more slowly along its weak direction. The pr
 usual one of task priority near a singularity: lower tasks lose that direction even though the
 higher one barely uses it. (Only directions at or below the rank threshold stay in P_k.)
 
-:func:`solve_recursive` is the plain reference with explicit n×n projectors;
-:class:`RecursiveSolver` is the same math for the 1 kHz tick, with preallocated buffers and no
-n×n matrix at all, compiled (``wbc.kernels``) or in NumPy.
+:func:`solve_recursive` is the one NumPy reference, with explicit n×n projectors, and
+:func:`solve_in_range` its range lock; :class:`RecursiveSolver` runs them for the 1 kHz tick,
+through the compiled solver (``wbc.solver.compiled``: the same math with no n×n matrix, any
+stack in one call) or, with ``jit=False``, through the reference itself.
 """
 
 from __future__ import annotations
@@ -48,23 +49,23 @@ import numpy as np
 
 from wbc import kernels
 from wbc.exceptions import InvalidReference, SolverError
+from wbc.solver import compiled
+from wbc.solver.compiled import RANGE_TOL
 from wbc.solver.pseudoinverse import (
     DEFAULT_DAMPING,
     DEFAULT_RANK_TOL,
     DEFAULT_THRESHOLD,
-    _pinv_pair_t,
     check_damping_params,
     damped_pinv,
 )
 
-__all__ = ["RecursiveSolver", "SolveResult", "StackLevel", "solve_recursive"]
+__all__ = ["RANGE_TOL", "RecursiveSolver", "SolveResult", "StackLevel", "solve_in_range",
+           "solve_recursive"]
 
 _PROJ_RTOL = 1e-10
 """Singular values of J̃_k below this fraction of max|J_k| are projection round-off: zero."""
 _F64 = np.dtype(np.float64)
 _NO_IDENTITY = np.zeros(0)
-_NO_TASK_J = np.zeros((0, 1))  # placeholders for the unused levels of kernels.solve_in_range
-_NO_TASK_E = np.zeros(0)
 
 
 class StackLevel(NamedTuple):
@@ -206,22 +207,67 @@ def solve_recursive(
     return SolveResult(dq, dq_levels, residuals, norms, projectors if return_projectors else None)
 
 
+def solve_in_range(
+    levels: Sequence[StackLevel],
+    n: int,
+    q: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    damping: float = DEFAULT_DAMPING,
+    threshold: float = DEFAULT_THRESHOLD,
+    rank_tol: float = DEFAULT_RANK_TOL,
+) -> tuple[np.ndarray, int]:
+    """Reference range lock: (Δq [rad], joints held) of the stack with the joints that
+    ``q + Δq`` would drive out of ``[lower, upper]`` [rad] held at their limit.
+
+    Solve (:func:`solve_recursive`); while a joint leaves its range by more than
+    :data:`RANGE_TOL` (up to three times), hold it (and those already held) at
+    ``clip(q + Δq)`` by a selection level above all tasks and solve again. A joint not held
+    that the step leaves its range by rounding only (≤ ``RANGE_TOL``: a task holding it at its
+    limit) is set onto the limit instead: a change of at most the tolerance, and no solve.
+    Clamping joint by joint afterwards would break the priority of the higher tasks; the lock
+    level keeps it.
+    """
+
+    def solve(stack: Sequence[StackLevel]) -> np.ndarray:
+        return solve_recursive(stack, n, damping, threshold, rank_tol).dq
+
+    dq = solve(levels)
+    lower_tol, upper_tol = lower - RANGE_TOL, upper + RANGE_TOL
+    locked = None
+    for _ in range(3):
+        target = q + dq
+        over = (target < lower_tol) | (target > upper_tol)
+        if locked is not None:
+            over |= locked
+        if not over.any() or (locked is not None and np.array_equal(over, locked)):
+            break
+        locked = over
+        idx = np.flatnonzero(locked)
+        J_lock = np.zeros((idx.size, n))
+        J_lock[np.arange(idx.size), idx] = 1.0
+        e_lock = np.clip(target[idx], lower[idx], upper[idx]) - q[idx]
+        dq = solve([StackLevel(J_lock, e_lock), *levels])
+    target = q + dq
+    free = np.ones(n, dtype=bool) if locked is None else ~locked
+    low = (target < lower) & (target >= lower_tol) & free
+    high = (target > upper) & (target <= upper_tol) & free
+    dq[low] = lower[low] - q[low]
+    dq[high] = upper[high] - q[high]
+    return dq, 0 if locked is None else int(np.count_nonzero(locked))
+
+
 class RecursiveSolver:
-    """The same recursion as :func:`solve_recursive`, for the control tick.
+    """The solver of the control tick: :func:`solve_recursive` and :func:`solve_in_range` on
+    preallocated buffers.
 
-    It keeps the projected Jacobians J̃_i and their exact pseudo-inverses (transposed) stacked
-    in preallocated buffers, and never forms P: J_k P_{k-1} = J_k − (J_k [J̃_1^† …]) [J̃_1; …]
-    and P_{K-1} v = v − [J̃_1^† …] ([J̃_1; …] v). The damped pseudo-inverse of J̃_k is only used
-    for the step of level k (Δq += J̃_k⁺ (e_k − J_k Δq)) and is not kept: as in
-    :func:`solve_recursive`, the projector is exact wherever a level is damped. Buffers grow if
-    a stack has more than ``max_rows`` task rows in all. Not thread-safe (one solver per
+    ``jit`` picks the backend once, here: True (or None with numba available, see
+    ``wbc.kernels.resolve``) runs the compiled solver (``wbc.solver.compiled``: any number of
+    levels, the range lock included, one call per solve); False runs the NumPy reference
+    itself. Both give the same Δq to rounding; the compiled path hands a stack with NaN, inf,
+    odd types or extreme values to the reference, so both raise the same errors. Buffers grow
+    if a stack has more than ``max_rows`` task rows in all. Not thread-safe (one solver per
     controller).
-
-    ``jit``: use the compiled kernels (``wbc.kernels``: one call per level, the pseudo-inverse
-    through a Jacobi eigen-decomposition of the m×m Gram matrix); False is the plain NumPy
-    path, None the default (compiled when numba is available). Both give the same Δq to
-    rounding, and the compiled path hands any stack with NaN, inf or extreme values to the
-    NumPy path, so both raise the same errors.
     """
 
     def __init__(
@@ -241,226 +287,119 @@ class RecursiveSolver:
         self.rank_tol = float(rank_tol)
         self.jit = kernels.resolve(jit)
         rows = self.n if max_rows is None else max(int(max_rows), 1)
+        self._J = np.empty((rows, self.n))  # the task rows, stacked
+        self._e = np.empty(rows)
+        self._offsets = np.zeros(9, dtype=np.int64)
         self._rows = 0
-        self._work_size = 0
         self._state = np.empty(0)
-        self._lock = np.empty(0)
-        self._layout(rows, self._work_needed(rows, min(rows, 6)))
+        self._lock = np.empty(self.n * self.n + 2 * self.n)
+        self._layout(rows + self.n, 6)
 
-    def _work_needed(self, rows: int, m: int) -> int:
-        """Scratch for a level of m rows: m (r + 2m + 2n) for A, G, U, W and the damped
-        J̃⁺ᵀ, and 2n + r."""
-        return max(m * (rows + 2 * m + 2 * self.n) + 1, 2 * self.n + rows)
-
-    def _layout(self, rows: int, work: int) -> None:
-        """One buffer for everything the compiled path writes: [Δq (n) | J̃ stack (rows × n) |
-        J̃⁺ᵀ stack (rows × n) | scratch]; the filled rows are kept."""
+    def _layout(self, rows: int, m_max: int) -> None:
+        """State for ``rows`` solved rows (lock rows included) and levels of up to ``m_max``
+        rows: [Δq (n) | J̃ stack (rows × n) | J̃⁺ᵀ stack (rows × n) | scratch]; the scratch
+        of ``compiled.solve_level`` is m (r + 2m + 2n) + 1, and 2n + r for the identity."""
         n = self.n
-        old = self._state
-        old_rows = self._rows
-        state = np.empty(n + 2 * rows * n + work)
-        self._state, self._rows, self._work_size = state, rows, work
-        self._dq = state[:n]
-        self._Jt = state[n : n + rows * n].reshape(rows, n)
-        self._Jpt = state[n + rows * n : n + 2 * rows * n].reshape(rows, n)
-        self._work = state[n + 2 * rows * n :]
-        if old.size:
-            self._dq[:] = old[:n]
-            kept = min(old_rows, rows) * n
-            self._Jt.flat[:kept] = old[n : n + kept]
-            self._Jpt.flat[:kept] = old[n + old_rows * n : n + old_rows * n + kept]
+        work = max(m_max * (rows + 2 * m_max + 2 * n) + 1, 2 * n + rows)
+        self._state = np.empty(n + 2 * rows * n + work)
+        self._rows = rows
+        self._m_max = m_max
+        self._dq = self._state[:n]
 
-    def _reserve(self, rows: int) -> None:
-        """Make room for ``rows`` stacked task rows, keeping the rows already filled."""
-        if rows <= self._rows:
-            return
-        size = max(rows, 2 * self._rows)
-        self._layout(size, max(self._work_size, self._work_needed(size, 6)))
+    def _stacks(self) -> tuple[np.ndarray, np.ndarray]:
+        """(J̃ stack, (J̃^†)ᵀ stack) of the last compiled solve, rows × n views (lock rows
+        first)."""
+        n, rows = self.n, self._rows
+        return (self._state[n : n + rows * n].reshape(rows, n),
+                self._state[n + rows * n : n + 2 * rows * n].reshape(rows, n))
 
-    def _reserve_work(self, m: int) -> None:
-        """Scratch for a level of m rows (see ``_work_needed``)."""
-        size = self._work_needed(self._rows, m)
-        if self._work_size < size:
-            self._layout(self._rows, size)
-
-    def solve(self, levels: Sequence[StackLevel]) -> np.ndarray:
-        """Δq (n,), rad, for a stack ordered highest priority first (a new array)."""
-        if self.jit:
-            dq = self._solve_jit(levels)
-            if dq is not None:
-                return dq
-        return self._solve_numpy(levels)
-
-    def _jit_stack(self, levels: Sequence[StackLevel]
-                   ) -> tuple[list[np.ndarray], np.ndarray | None, int, int] | None:
-        """(J, e, J, e, … of the task levels, the identity level's e or None, task rows,
-        largest level) of a stack the compiled path takes as it is; None for the NumPy path
-        (odd types or shapes)."""
+    def _pack(self, levels: Sequence[StackLevel]) -> tuple[np.ndarray, bool] | None:
+        """Copy the task levels into the stacked rows and offsets; (identity level's error or
+        a placeholder, whether there is one), or None for the reference (odd types or
+        shapes)."""
         n = self.n
         count = len(levels)
         if count == 0:
             return None
-        tasks = []
         identity = None
+        jacobians = []
+        errors = []
+        offsets = self._offsets
+        if offsets.shape[0] < count + 1:
+            offsets = self._offsets = np.zeros(2 * count + 1, dtype=np.int64)
         rows = 0
         m_max = 0
         try:
             for k in range(count):
                 J, e = levels[k]
-                if type(e) is not np.ndarray or (e.dtype is not _F64 and e.dtype != _F64):
+                if type(e) is not np.ndarray or e.dtype != _F64:
                     return None
                 if J is None:
                     if k != count - 1 or e.shape != (n,):
                         return None
                     identity = e
-                    continue
-                if type(J) is not np.ndarray or (J.dtype is not _F64 and J.dtype != _F64):
+                    break
+                if type(J) is not np.ndarray or J.dtype != _F64:
                     return None
                 shape = J.shape
                 if len(shape) != 2 or shape[1] != n:
                     return None
                 m = shape[0]
-                if e.shape != (m,) or m == 0:
+                if e.shape != (m,):
                     return None
-                tasks.append(J)
-                tasks.append(e)
-                rows += m
+                jacobians.append(J)
+                errors.append(e)
+                offsets[len(jacobians)] = rows = rows + m
                 if m > m_max:
                     m_max = m
-        except (TypeError, ValueError):  # not a (J, e) pair: the NumPy path says what is wrong
+        except (TypeError, ValueError):  # not a (J, e) pair: the reference says what is wrong
             return None
-        return tasks, identity, rows, m_max
-
-    def _buffers(self, rows: int, m_max: int) -> None:
-        """Make room for ``rows`` stacked rows in all, the largest level having ``m_max``."""
-        if rows > self._rows:
-            self._reserve(rows)
-        if m_max * (rows + 2 * m_max + 2 * self.n) >= self._work_size:
-            self._reserve_work(m_max)
-
-    def _range_buffers(self, rows: int, m_max: int) -> tuple[np.ndarray, int, np.ndarray]:
-        """(state, its row capacity, lock scratch) for ``kernels.solve_in_range`` on task
-        levels of ``rows`` rows in all (the largest ``m_max``): room is made for up to n held
-        joints above them. Δq lands in ``state[:n]``."""
-        n = self.n
-        self._buffers(rows + n, max(m_max, n))
-        lock = self._lock
-        if lock.size < n * n + 2 * n:
-            lock = self._lock = np.empty(n * n + 2 * n)
-        return self._state, self._rows, lock
-
-    def _solve_jit(self, levels: Sequence[StackLevel]) -> np.ndarray | None:
-        """The compiled path; None when the stack needs the NumPy path (odd types, shapes,
-        non-finite or extreme values), which then validates, rescales or raises.
-
-        Stacks of one to four task levels (and the identity level) take one compiled call,
-        longer ones one call per level."""
-        stack = self._jit_stack(levels)
-        if stack is None:
-            return None
-        tasks, identity, rows, m_max = stack
-        self._buffers(rows, m_max)
-        state, R = self._state, self._rows
-        lam, eps, tol = self.damping, self.threshold, self.rank_tol
-        has_identity = identity is not None
+        if rows > self._J.shape[0]:
+            size = max(rows, 2 * self._J.shape[0])
+            self._J, self._e = np.empty((size, n)), np.empty(size)
+        if rows:
+            np.concatenate(jacobians, out=self._J[:rows])
+            np.concatenate(errors, out=self._e[:rows])
+        levels_count = len(jacobians)
+        self._stack = (self._J[:rows], self._e[:rows], offsets[: levels_count + 1])
+        m_max = max(m_max, n)  # the lock level has up to n rows
+        if rows + n > self._rows or m_max > self._m_max:
+            self._layout(max(rows + n, self._rows), max(m_max, self._m_max))
         if identity is None:
-            identity = _NO_IDENTITY
-        levels_count = len(tasks) // 2
-        if levels_count == 2:  # the paper's stack first
-            status = kernels.solve_2(*tasks, identity, has_identity, state, R, lam, eps, tol)
-        elif levels_count == 1:
-            status = kernels.solve_1(*tasks, identity, has_identity, state, R, lam, eps, tol)
-        elif levels_count == 3:
-            status = kernels.solve_3(*tasks, identity, has_identity, state, R, lam, eps, tol)
-        elif levels_count == 4:
-            status = kernels.solve_4(*tasks, identity, has_identity, state, R, lam, eps, tol)
-        else:
-            status = self._solve_levels(tasks, identity if has_identity else None)
-        return None if status else self._dq.copy()
+            return _NO_IDENTITY, False
+        return identity, True
+
+    def _run(self, levels: Sequence[StackLevel], in_range: bool, q: np.ndarray | None,
+             lower: np.ndarray | None, upper: np.ndarray | None) -> int | None:
+        """The compiled solve (Δq into ``self._dq``): joints held, or None for the reference."""
+        packed = self._pack(levels)
+        if packed is None:
+            return None
+        identity, has_identity = packed
+        J, e, offsets = self._stack
+        if q is None:
+            q = lower = upper = _NO_IDENTITY
+        status, held = compiled.solve_stack(
+            J, e, offsets, identity, has_identity, self._state, self._rows, self.damping,
+            self.threshold, self.rank_tol, in_range, q, lower, upper, self._lock,
+        )
+        return None if status else held
+
+    def solve(self, levels: Sequence[StackLevel]) -> np.ndarray:
+        """Δq (n,) [rad] for a stack ordered highest priority first (a new array)."""
+        if self.jit and self._run(levels, False, None, None, None) is not None:
+            return self._dq.copy()
+        return solve_recursive(levels, self.n, self.damping, self.threshold, self.rank_tol).dq
 
     def solve_in_range(self, levels: Sequence[StackLevel], q: np.ndarray, lower: np.ndarray,
-                       upper: np.ndarray) -> tuple[np.ndarray, int] | None:
-        """Δq of the stack with the joints that ``q + Δq`` would drive out of
-        ``[lower, upper]`` held at their limit by a level above all tasks (the loop of
-        ``WholeBodyController._solve_in_range``), and how many joints are held, in one compiled
-        call. Δq is the solver's own buffer, overwritten by the next solve (copy what you
-        keep). None when this does not apply (NumPy path, more than four task levels, odd
-        input, a solve the kernels hand to NumPy): the caller then runs that loop itself.
+                       upper: np.ndarray) -> tuple[np.ndarray, int]:
+        """(Δq [rad], joints held) of :func:`solve_in_range` for this stack. On the compiled
+        path Δq is the solver's own buffer, overwritten by the next solve (copy what you keep).
 
-        ``q``, ``lower``, ``upper``: float (n,) arrays, ``q`` finite (performance only: the
-        same arithmetic as the loop, so the same Δq)."""
-        if not self.jit:
-            return None
-        stack = self._jit_stack(levels)
-        if stack is None:
-            return None
-        tasks, identity, rows, m_max = stack
-        count = len(tasks) // 2
-        if count > 4:
-            return None
-        state, capacity, lock = self._range_buffers(rows, m_max)
-        has_identity = identity is not None
-        if identity is None:
-            identity = _NO_IDENTITY
-        J1, e1 = (tasks[0], tasks[1]) if count else (_NO_TASK_J, _NO_TASK_E)
-        J2, e2 = (tasks[2], tasks[3]) if count > 1 else (J1, e1)
-        J3, e3 = (tasks[4], tasks[5]) if count > 2 else (J1, e1)
-        J4, e4 = (tasks[6], tasks[7]) if count > 3 else (J1, e1)
-        status, held = kernels.solve_in_range(
-            count, J1, e1, J2, e2, J3, e3, J4, e4, identity, has_identity, state, capacity,
-            self.damping, self.threshold, self.rank_tol, q, lower, upper, lock,
-        )
-        if status:
-            return None
-        return self._dq, held
-
-    def _solve_levels(self, tasks: list[np.ndarray], identity: np.ndarray | None) -> int:
-        """Any number of task levels, one compiled call each; the status of the kernels."""
-        dq, Jt, Jpt, work = self._dq, self._Jt, self._Jpt, self._work
-        lam, eps, tol = self.damping, self.threshold, self.rank_tol
-        dq.fill(0.0)
-        r = 0
-        for k in range(0, len(tasks), 2):
-            J, e = tasks[k], tasks[k + 1]
-            if kernels.solve_level(J, e, r, Jt, Jpt, dq, lam, eps, tol, work):
-                return 1
-            r += J.shape[0]
-        if identity is not None and kernels.solve_identity(identity, r, Jt, Jpt, dq, work):
-            return 1
-        return 0
-
-    def _solve_numpy(self, levels: Sequence[StackLevel]) -> np.ndarray:
-        """The plain NumPy path (also the fallback of the compiled one)."""
-        dq = self._dq
-        dq.fill(0.0)
-        r = 0
-        with np.errstate(over="ignore", invalid="ignore", under="ignore"):
-            checked = _validate(levels, self.n)
-            for k, (J, e, scale) in enumerate(checked):
-                if J is None:
-                    v = e - dq
-                    if r:
-                        v -= self._Jpt[:r].T @ (self._Jt[:r] @ v)
-                    dq += v
-                    continue
-                m = J.shape[0]
-                if m == 0:
-                    continue
-                self._reserve(r + m)
-                Jt = self._Jt[r : r + m]
-                if r:
-                    np.subtract(J, (J @ self._Jpt[:r].T) @ self._Jt[:r], out=Jt)
-                    jscale = float(np.abs(Jt).max())
-                    if not math.isfinite(jscale):
-                        raise _overflow(k, "projected jacobian J_k P_{k-1}")
-                else:
-                    Jt[...] = J
-                    jscale = scale
-                tol = max(self.rank_tol, _PROJ_RTOL * scale)
-                Jpt, Jpt_exact = _pinv_pair_t(Jt, jscale, self.damping, self.threshold, tol)
-                self._Jpt[r : r + m] = Jpt_exact  # the projector: exact
-                dq += Jpt.T @ (e - J @ dq)  # the step: damped
-                r += m
-            if not _all_finite(dq):
-                raise SolverError("dq is not finite (overflow: stack values too extreme)")
-        return dq.copy()
+        ``q``, ``lower``, ``upper``: float (n,) arrays [rad], ``q`` finite."""
+        if self.jit:
+            held = self._run(levels, True, q, lower, upper)
+            if held is not None:
+                return self._dq, held
+        return solve_in_range(levels, self.n, q, lower, upper, self.damping, self.threshold,
+                              self.rank_tol)
