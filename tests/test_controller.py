@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import time
 
 import numpy as np
 import pinocchio as pin
@@ -686,11 +687,15 @@ def test_stack_change_before_start_needs_no_blend(robot):
 # ----- diagnostics -----------------------------------------------------------------------
 def test_info_and_status(robot):
     ctrl = paper_stack(robot, zmp="off", literal=True)
+    ctrl.step(0.24, robot.posture())
+    t0 = time.perf_counter_ns()
     ctrl.step(0.25, robot.posture())
+    wall = time.perf_counter_ns() - t0
     info = ctrl.info
     assert info.t == 0.25 and info.dq.shape == (robot.n,)
-    assert set(info.timings_ns) == set(STAGES) and all(v >= 0 for v in info.timings_ns.values())
-    assert sum(info.timings_ns.values()) > 0
+    assert set(info.timings_ns) == set(STAGES)
+    assert all(v > 0 for v in info.timings_ns.values())  # each stage ran, timed in ns
+    assert sum(info.timings_ns.values()) <= wall  # ... within this tick
     lines = ctrl.status().splitlines()
     assert len(lines) == 3 and lines[0].startswith("0: feet") and "joint_limits" in lines[2]
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 
 import numpy as np
 import pytest
@@ -15,16 +16,21 @@ from wbc.scenarios.log import read_csv
 @pytest.fixture(scope="module")
 def pushed(tmp_path_factory):
     out = tmp_path_factory.mktemp("stand")
+    wall0 = time.perf_counter()
     summary = run_scenario(
         Scenario("stand", duration=3.0, push=Push(10.0, 0.0, 1.0, 0.1)), out, progress=False
     )
+    summary["test_wall_s"] = time.perf_counter() - wall0
     return summary, out
 
 
 def test_stand_survives_a_forward_push_and_the_zmp_returns(pushed):
     summary, _ = pushed
     assert not summary["fell"] and summary["survived"] and summary["safe_state"] is None
-    assert summary["warmup_s"] > 0.0 and 0.0 < summary["real_time_factor"] < 1e4
+    assert summary["ticks"] == 3000 and summary["duration_s"] == pytest.approx(3.0)
+    # the factor is taken after the 10 warm-up ticks: over at most the wall time left after them
+    assert 0.0 < summary["warmup_s"] < summary["test_wall_s"]
+    assert summary["real_time_factor"] >= 2.99 / (summary["test_wall_s"] - summary["warmup_s"])
     assert summary["nan_commands"] == 0
     assert summary["limit_violations"] == 0
     # the push moves the ZMP well away from the sole centre, then it comes back within 1 s

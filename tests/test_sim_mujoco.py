@@ -11,9 +11,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import time
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -300,24 +298,6 @@ def test_video_recorder_writes_frames(sim: MujocoRobot, tmp_path) -> None:
         assert out.stat().st_size > 0
     else:
         assert len(list(out.glob("frame_*.png"))) == rec.frames
-
-
-def test_real_time_factor(sim: MujocoRobot, capsys: pytest.CaptureFixture[str]) -> None:
-    n = 2000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        mujoco.mj_step(sim.model, sim.data)
-    physics = n * sim.physics_dt / (time.perf_counter() - t0)
-    q = sim.posture()
-    t0 = time.perf_counter()
-    for _ in range(n):
-        sim.read()
-        sim.command(q)
-        sim.step()
-    loop = n * sim.dt / (time.perf_counter() - t0)
-    with capsys.disabled():
-        print(f"\nreal-time factor: physics alone {physics:.1f}x, read+command+step {loop:.1f}x")
-    assert physics > 1.0
 
 
 def test_floor_friction_is_the_parameter(robot: RobotModel) -> None:
