@@ -11,6 +11,9 @@ The stack comes in as one contiguous array of task rows ``J`` (R × n), their er
 and row offsets (level k is rows ``offsets[k]:offsets[k + 1]``), then an optional identity
 (joint-space) level: any number of levels, one call. :func:`solve_stack` also runs the range
 lock (joints the step drives out of their range held at it by a level above all tasks).
+:func:`solve_levels` is the same call for the tasks' own arrays, a tuple of Jacobians and one
+of errors: it stacks them into the rows and offsets, then runs :func:`solve_stack` (numba
+compiles it once per tuple length; the copy costs less than NumPy's ``concatenate`` calls).
 
 The kernels return a status instead of raising: 1 on anything non-finite or so extreme that
 the reference rescales it; the caller then redoes the solve with the reference, which raises
@@ -23,7 +26,7 @@ import math
 
 from wbc.kernels import njit
 
-__all__ = ["RANGE_TOL", "solve_stack"]
+__all__ = ["RANGE_TOL", "solve_levels", "solve_stack"]
 
 RANGE_TOL = 1e-12
 """[rad] A step that leaves a joint's range by at most this is rounding (a task holding the
@@ -458,3 +461,24 @@ def solve_stack(J, e, offsets, e_id, has_identity, state, rows, damping, thresho
             elif upper[i] < x <= upper[i] + tol:
                 dq[i] = upper[i] - q[i]
     return 0, nheld
+
+
+@njit
+def solve_levels(Js, es, J, e, offsets, e_id, has_identity, state, rows, damping, threshold,
+                 rank_tol, in_range, q, lower, upper, lock):
+    """:func:`solve_stack` for task levels given as a tuple of C-contiguous Jacobians ``Js``
+    (m_k × n) and one of errors ``es`` (m_k,) (at least one level): they are copied into
+    ``J``, ``e`` and ``offsets`` (room for every row and level) first."""
+    r = 0
+    offsets[0] = 0
+    for k in range(len(Js)):
+        Jk = Js[k]
+        ek = es[k]
+        for i in range(Jk.shape[0]):
+            for c in range(Jk.shape[1]):
+                J[r + i, c] = Jk[i, c]
+            e[r + i] = ek[i]
+        r += Jk.shape[0]
+        offsets[k + 1] = r
+    return solve_stack(J[:r], e[:r], offsets[: len(Js) + 1], e_id, has_identity, state, rows,
+                       damping, threshold, rank_tol, in_range, q, lower, upper, lock)

@@ -313,22 +313,20 @@ class RecursiveSolver:
         return (self._state[n : n + rows * n].reshape(rows, n),
                 self._state[n + rows * n : n + 2 * rows * n].reshape(rows, n))
 
-    def _pack(self, levels: Sequence[StackLevel]) -> tuple[np.ndarray, bool] | None:
-        """Copy the task levels into the stacked rows and offsets; (identity level's error or
-        a placeholder, whether there is one), or None for the reference (odd types or
-        shapes)."""
+    def _run(self, levels: Sequence[StackLevel], in_range: bool, q: np.ndarray | None,
+             lower: np.ndarray | None, upper: np.ndarray | None) -> int | None:
+        """The compiled solve (Δq into ``self._dq``): joints held, or None for the reference
+        (odd types or shapes, or a status of the kernels)."""
         n = self.n
         count = len(levels)
         if count == 0:
             return None
-        identity = None
+        identity = _NO_IDENTITY
+        has_identity = False
         jacobians = []
         errors = []
-        offsets = self._offsets
-        if offsets.shape[0] < count + 1:
-            offsets = self._offsets = np.zeros(2 * count + 1, dtype=np.int64)
         rows = 0
-        m_max = 0
+        m_max = n  # a lock level has up to n rows
         try:
             for k in range(count):
                 J, e = levels[k]
@@ -337,52 +335,38 @@ class RecursiveSolver:
                 if J is None:
                     if k != count - 1 or e.shape != (n,):
                         return None
-                    identity = e
+                    identity, has_identity = e, True
                     break
                 if type(J) is not np.ndarray or J.dtype != _F64:
                     return None
                 shape = J.shape
-                if len(shape) != 2 or shape[1] != n:
+                if len(shape) != 2 or shape[1] != n or e.shape != (shape[0],):
                     return None
-                m = shape[0]
-                if e.shape != (m,):
-                    return None
+                if not (J.flags.c_contiguous and e.flags.c_contiguous):
+                    J, e = np.ascontiguousarray(J), np.ascontiguousarray(e)
                 jacobians.append(J)
                 errors.append(e)
-                offsets[len(jacobians)] = rows = rows + m
-                if m > m_max:
-                    m_max = m
+                rows += shape[0]
+                if shape[0] > m_max:
+                    m_max = shape[0]
         except (TypeError, ValueError):  # not a (J, e) pair: the reference says what is wrong
             return None
-        if rows > self._J.shape[0]:
+        if rows > self._J.shape[0] or len(jacobians) >= self._offsets.shape[0]:
             size = max(rows, 2 * self._J.shape[0])
             self._J, self._e = np.empty((size, n)), np.empty(size)
-        if rows:
-            np.concatenate(jacobians, out=self._J[:rows])
-            np.concatenate(errors, out=self._e[:rows])
-        levels_count = len(jacobians)
-        self._stack = (self._J[:rows], self._e[:rows], offsets[: levels_count + 1])
-        m_max = max(m_max, n)  # the lock level has up to n rows
+            self._offsets = np.zeros(2 * len(jacobians) + 1, dtype=np.int64)
         if rows + n > self._rows or m_max > self._m_max:
             self._layout(max(rows + n, self._rows), max(m_max, self._m_max))
-        if identity is None:
-            return _NO_IDENTITY, False
-        return identity, True
-
-    def _run(self, levels: Sequence[StackLevel], in_range: bool, q: np.ndarray | None,
-             lower: np.ndarray | None, upper: np.ndarray | None) -> int | None:
-        """The compiled solve (Δq into ``self._dq``): joints held, or None for the reference."""
-        packed = self._pack(levels)
-        if packed is None:
-            return None
-        identity, has_identity = packed
-        J, e, offsets = self._stack
         if q is None:
             q = lower = upper = _NO_IDENTITY
-        status, held = compiled.solve_stack(
-            J, e, offsets, identity, has_identity, self._state, self._rows, self.damping,
-            self.threshold, self.rank_tol, in_range, q, lower, upper, self._lock,
-        )
+        args = (identity, has_identity, self._state, self._rows, self.damping, self.threshold,
+                self.rank_tol, in_range, q, lower, upper, self._lock)
+        if jacobians:
+            status, held = compiled.solve_levels(tuple(jacobians), tuple(errors), self._J,
+                                                 self._e, self._offsets, *args)
+        else:
+            status, held = compiled.solve_stack(self._J[:0], self._e[:0], self._offsets[:1],
+                                                *args)
         return None if status else held
 
     def solve(self, levels: Sequence[StackLevel]) -> np.ndarray:
