@@ -551,6 +551,9 @@ def test_com_target_moves_onto_the_support_centre_and_stays(robot):
         np.testing.assert_allclose(targets[k, :2], c0[:2] + w * (centre - c0[:2]), atol=1e-12)
     np.testing.assert_allclose(targets[500:, :2], np.tile(centre, (300, 1)), atol=1e-12)
     np.testing.assert_allclose(targets[:, 2], c0[2])  # height untouched
+    com.reference = lambda t: (c0.copy(), np.zeros(3))  # a reference after the ramp: shifted
+    com.compute(kin, TickContext(t=0.9, dt=DT))
+    np.testing.assert_allclose(com.desired[:2], centre, atol=1e-12)
     # on top of a reference that rewrites the target every tick
     moving = ComTask(align_to_support=0.2)
     moving.reset(kin)

@@ -62,6 +62,7 @@ class ComTask(Task):
         )
         self._align: tuple[float, np.ndarray] | None = None
         self._align_applied = np.zeros(2)
+        self._align_done = False
         self.regulator = regulator
         self.desired: np.ndarray | None = None
         self.velocity = np.zeros(3)
@@ -83,6 +84,7 @@ class ComTask(Task):
             self.regulator.reset()
         self._align = None
         self._align_applied[:] = 0.0
+        self._align_done = False
 
     def support_centre(self, kin: Kinematics) -> np.ndarray:
         """The point (x, y) [m] of the segment between the sole centres closest to the CoM."""
@@ -99,12 +101,15 @@ class ComTask(Task):
             self._align = (t, self.support_centre(kin) - self.desired[:2])
         t0, offset = self._align
         duration = self.align_to_support
+        if self._align_done and self.reference is None and t - t0 >= duration:
+            return  # the whole shift is in ``desired``: adding shift − applied adds 0
         s = 1.0 if duration <= 0 else min(max((t - t0) / duration, 0.0), 1.0)
         shift = (s * s * (3.0 - 2.0 * s)) * offset
         if self.reference is not None:  # the reference rewrote the target this tick
             self._align_applied[:] = 0.0
         self.desired[:2] += shift - self._align_applied
         self._align_applied[:] = shift
+        self._align_done = s >= 1.0
 
     def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[np.ndarray, np.ndarray]:
         jit = kin.jit
