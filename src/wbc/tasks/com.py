@@ -101,8 +101,10 @@ class ComTask(Task):
             self._align = (t, self.support_centre(kin) - self.desired[:2])
         t0, offset = self._align
         duration = self.align_to_support
-        if self._align_done and self.reference is None and t - t0 >= duration:
-            return  # the whole shift is in ``desired``: adding shift − applied adds 0
+        if self._align_done and t - t0 >= duration:  # the whole shift, applied before
+            if self.reference is not None:  # the reference rewrote the target this tick
+                self.desired[:2] += offset
+            return
         s = 1.0 if duration <= 0 else min(max((t - t0) / duration, 0.0), 1.0)
         shift = (s * s * (3.0 - 2.0 * s)) * offset
         if self.reference is not None:  # the reference rewrote the target this tick
