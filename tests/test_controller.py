@@ -784,3 +784,24 @@ def test_reset_with_the_held_command_rejects_bad_input(robot):
         ctrl.reset(robot.posture(), q_command=robot.posture()[:3])
     with pytest.raises(InvalidConfiguration, match="start_blend"):
         ctrl.reset(robot.posture(), q_command=robot.posture(), start_blend=-1.0)
+
+
+def test_jit_false_is_chosen_once_for_the_solver_and_the_zmp_estimate(robot, monkeypatch):
+    """``jit=False`` at construction: the solver and the ZMP estimate never call their
+    compiled kernels (made to fail here), whatever the global default says."""
+    from wbc.solver import compiled
+
+    def fail(*args, **kwargs):
+        raise AssertionError("a compiled kernel ran")
+
+    ctrl = WholeBodyController(robot, [RelativeFootPoseTask(), ComTask(), JointLimitTask(robot)],
+                               jit=False)
+    assert not (ctrl.solver.jit or ctrl.zmp_estimator.jit or ctrl.kin.jit)
+    for name in ("solve_stack", "solve_levels"):
+        monkeypatch.setattr(compiled, name, fail)
+    monkeypatch.setattr(kernels, "zmp_estimate", fail)
+    q = robot.posture()
+    forces = {"left": np.full(4, 10.0), "right": np.full(4, 12.0)}
+    for k in range(3):
+        q = ctrl.step(k * 0.001, q, forces).copy()
+    assert ctrl.info.zmp.valid and not ctrl.info.faults

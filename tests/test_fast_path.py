@@ -242,6 +242,8 @@ def test_kinematics_match_the_numpy_path(robot, random_postures, side):
 def test_zmp_estimator_compiled_matches_python(robot):
     rng = np.random.default_rng(3)
     est = ZmpEstimator(HOAP3_SENSOR_XY, HOAP3_SENSOR_XY, max_force=200.0)
+    plain = ZmpEstimator(HOAP3_SENSOR_XY, HOAP3_SENSOR_XY, max_force=200.0, jit=False)
+    assert est.jit and not plain.jit
     kin = Kinematics(robot)
     kin.update(robot.posture())
     R_l, R_r = kin.sole_rotations()
@@ -256,8 +258,7 @@ def test_zmp_estimator_compiled_matches_python(robot):
               np.array([[5, 6, 700, 8.0], [5, 6, 7, 8.0]])]  # over range
     for f in cases:
         fast = est.update(f[0], f[1], R_l, R_r)
-        with kernels.disabled():
-            ref = est.update(f[0], f[1], R_l, R_r)
+        ref = plain.update(f[0], f[1], R_l, R_r)
         for name in ref.__slots__:
             a, b = getattr(fast, name), getattr(ref, name)
             assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, name

@@ -4,9 +4,9 @@ In Python a control tick costs what its *calls* cost: each NumPy or Pinocchio ca
 microsecond of overhead, whatever the (tiny) arithmetic of a 6 × 28 Jacobian. These kernels
 fuse the small linear algebra of one tick into a handful of calls: the reference-sole
 kinematics (CoM and frame Jacobians from Pinocchio's joint Jacobians), the task errors (with a
-port of Pinocchio's robust SO(3) log), one level of Siciliano's recursion (Gram matrix,
-Jacobi eigen-decomposition, per-singular-value damping, the projected Jacobian and Δq update)
-and the joint-range / speed limits.
+port of Pinocchio's robust SO(3) log) and the joint-range / speed limits. The solver's kernels
+live beside their NumPy reference, in ``wbc.solver.compiled``; this module holds the switch
+(``ENABLED``, ``resolve``, ``njit``) and the kernels of the other layers.
 
 Why numba: it compiles these loops to machine code from the Python source, ships wheels for
 every platform Pinocchio and MuJoCo ship for, and caches the compiled code on disk

@@ -94,7 +94,7 @@ class WholeBodyController:
         self.jit = kernels.resolve(jit)
         self.kin = Kinematics(robot, reference_foot, jit=self.jit)
         self.zmp_estimator = zmp_estimator or ZmpEstimator(
-            robot.feet["left"].sensor_xy, robot.feet["right"].sensor_xy
+            robot.feet["left"].sensor_xy, robot.feet["right"].sensor_xy, jit=self.jit
         )
         self.solver = solver or RecursiveSolver(robot.n, jit=self.jit)
         self.blend_time = float(blend_time)

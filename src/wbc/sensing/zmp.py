@@ -139,12 +139,14 @@ class ZmpEstimator:
     above it are faults (without it, only absurd readings > 1e300 N are). Any NaN, inf, too
     negative or over-range reading drops the whole foot and is reported in
     `ZmpMeasurement.faults`; faults are never raised. Raises `SensorError` for bad positions
-    and `InvalidGain` for bad thresholds.
+    and `InvalidGain` for bad thresholds. jit: the compiled estimate (None: when numba is
+    available, ``kernels.resolve``), chosen here once; False is the NumPy path.
     """
 
     __slots__ = (
         "_k_l", "_k_r", "_limit", "_out", "_pos_l", "_pos_r", "_px_l", "_px_r", "_py_l", "_py_r",
-        "_shared", "_shared_buf", "_shared_code", "max_force", "min_load", "negative_tolerance",
+        "_shared", "_shared_buf", "_shared_code", "jit", "max_force", "min_load",
+        "negative_tolerance",
     )
 
     def __init__(
@@ -154,7 +156,10 @@ class ZmpEstimator:
         min_load: float = 2.0,
         negative_tolerance: float = 0.5,
         max_force: float | None = None,
+        *,
+        jit: bool | None = None,
     ) -> None:
+        self.jit = kernels.resolve(jit)
         self._pos_l = _positions(left_sensor_xy, "left_sensor_xy")
         self._pos_r = _positions(right_sensor_xy, "right_sensor_xy")
         self.min_load = real(min_load, "min_load", InvalidGain, minimum=0.0, strict=True, unit="N")
@@ -265,7 +270,7 @@ class ZmpEstimator:
         if not (type(fr) is np.ndarray and fr.dtype is _F64 and fr.shape == (self._k_r,)):
             fr = _forces(f_right, self._k_r, "f_right")
         if not (  # _plain_rotation, inline
-            kernels.ENABLED
+            self.jit
             and type(R_left) is np.ndarray and R_left.shape == _SHAPE33 and R_left.dtype is _F64
             and type(R_right) is np.ndarray and R_right.shape == _SHAPE33
             and R_right.dtype is _F64
@@ -310,7 +315,7 @@ class ZmpEstimator:
         """
         fl = _forces(f_left, self._k_l, "f_left")
         fr = _forces(f_right, self._k_r, "f_right")
-        if kernels.ENABLED and _plain_rotation(R_left) and _plain_rotation(R_right):
+        if self.jit and _plain_rotation(R_left) and _plain_rotation(R_right):
             measurement = self._update_compiled(fl, fr, R_left, R_right)
             if measurement is not None:
                 return measurement
