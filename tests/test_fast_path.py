@@ -23,6 +23,7 @@ from wbc.controller import SquatReference, paper_stack
 from wbc.controller.zmp_regulation import VelocityDampingIntegral
 from wbc.exceptions import FrameNotFound, InvalidReference
 from wbc.model import Kinematics
+from wbc.model.compiled import log3
 from wbc.sensing.filters import FilteredDerivative
 from wbc.sensing.zmp import HOAP3_SENSOR_XY, ZmpEstimator
 from wbc.solver import RANGE_TOL, RecursiveSolver, StackLevel, solve_in_range, solve_recursive
@@ -212,9 +213,9 @@ def test_log3_matches_pinocchio_everywhere():
         else:
             angle = np.pi
         R = pin.exp3(angle * w)
-        kernels.log3(R, out)
+        log3(R, out)
         worst = max(worst, float(np.abs(out - pin.log3(R)).max()))
-    kernels.log3(np.eye(3), out)
+    log3(np.eye(3), out)
     assert np.array_equal(out, np.zeros(3))
     assert worst < TOL
 

@@ -11,7 +11,7 @@ velocity, both in world axes), a point ``x`` and a frame ``F`` in the reference 
 so the floating base drops out and only the joint columns are kept. One ``update(q)`` runs
 Pinocchio's kinematics once (joint placements, joint Jacobians, CoM and its Jacobian); every
 query after it is a few small products, cached until the next update. The compiled path
-(``wbc.kernels``) computes the same from Pinocchio's joint Jacobians ``data.J`` (world frame)
+(``wbc.model.compiled``) computes the same from Pinocchio's joint Jacobians ``data.J`` (world frame)
 directly: per joint column, ``J_F,L = R_Lᵀ (m_F − m_L) [v + ω × p_F; ω]`` with ``m_F``, ``m_L``
 1 where the joint moves the frame, the reference sole (the columns both chains share cancel,
 the base drops out), and ``J_com,L = R_Lᵀ (J_com − m_L (v + ω × c))``.
@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from wbc import kernels
 from wbc.exceptions import WbcError
+from wbc.model import compiled
 from wbc.model.robot import SIDES, RobotModel
 from wbc.model.so3 import skew
 
@@ -46,7 +47,7 @@ class Kinematics:
     """Per-tick kinematic quantities of a robot, expressed in the reference sole frame.
 
     ``jit``: compute the reference-frame quantities with the compiled kernels of
-    ``wbc.kernels`` (one call per update for the CoM and both soles, one per other queried
+    ``wbc.model.compiled`` (one call per update for the CoM and both soles, one per other queried
     frame, straight from Pinocchio's joint Jacobians); False is the plain NumPy path, None the
     default (compiled when numba is available). Both agree to rounding. The arrays the queries
     return are only valid until the next ``update`` (the compiled path overwrites them in
@@ -156,13 +157,13 @@ class Kinematics:
         """``update`` for a ``q`` already checked: float array (n,), finite."""
         model, data = self.model, self.data
         if self.jit:
-            kernels.copy_q(q, self.q, self._q_full)
+            compiled.copy_q(q, self.q, self._q_full)
             # the same: jacobianCenterOfMass(q) also runs the kinematics and the joint Jacobians
             pin.jacobianCenterOfMass(model, data, self._q_full, False)
             pin.updateFramePlacements(model, data)
             self._updated = True
             R_l, p_l, R_r, p_r = self._sole_views
-            kernels.reference_update(
+            compiled.reference_update(
                 self._J_world, self._Jcom_world, self._com_world, R_l, p_l, R_r, p_r,
                 self._masks, self._ref_index, self._buf,
             )
@@ -185,7 +186,7 @@ class Kinematics:
     def _cache_reference(self) -> None:
         if self.jit:
             R_l, p_l, R_r, p_r = self._sole_views
-            kernels.reference_update(
+            compiled.reference_update(
                 self._J_world, self._Jcom_world, self._com_world, R_l, p_l, R_r, p_r,
                 self._masks, self._ref_index, self._buf,
             )
@@ -232,7 +233,7 @@ class Kinematics:
         (R, p), J = out
         R_f, p_f, mask_f = self._views(fid)
         R_ref, p_ref, mask_ref = self._ref_views
-        kernels.reference_frame(self._J_world, mask_f, mask_ref, R_f, p_f, R_ref, p_ref, R, p, J)
+        compiled.reference_frame(self._J_world, mask_f, mask_ref, R_f, p_f, R_ref, p_ref, R, p, J)
         self._poses[fid] = out[0]
         self._jacobians[fid] = J
         return out

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from wbc import kernels
 from wbc.exceptions import TaskDefinitionError
 from wbc.model.kinematics import Kinematics
 from wbc.model.so3 import orientation_error
+from wbc.tasks import compiled
 from wbc.tasks.task import Task, TickContext, check_rotation, check_vector
 
 _ROWS = {"pose": slice(0, 6), "position": slice(0, 3), "orientation": slice(3, 6)}
@@ -69,7 +69,7 @@ class FrameTask(Task):
         if kin.jit:  # the same arithmetic in one compiled call
             R, p, J = kin.frame(self.frame)
             rows = self.rows
-            kernels.pose_task(R, p, self.R_desired, self.p_desired, self._gain, self.velocity,
+            compiled.pose_task(R, p, self.R_desired, self.p_desired, self._gain, self.velocity,
                               ctx.dt, rows.start, rows.stop, self.error, self._e)
             if J is not self._J_full:  # the compiled kinematics rewrite one buffer per frame
                 self._J_full, self._J_rows = J, J[rows]

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from wbc import kernels
 from wbc.model.kinematics import Kinematics
 from wbc.model.so3 import orientation_error
+from wbc.tasks import compiled
 from wbc.tasks.task import Task, TickContext, check_rotation, check_vector
 
 
@@ -46,7 +46,7 @@ class RelativeFootPoseTask(Task):
             self.reset(kin)
         R, p = kin.relative_foot_pose()
         if kin.jit:  # the same arithmetic in one compiled call
-            kernels.pose_task(R, p, self.R_desired, self.p_desired, self._gain, self.velocity,
+            compiled.pose_task(R, p, self.R_desired, self.p_desired, self._gain, self.velocity,
                               ctx.dt, 0, 6, self.error, self._e)
             return kin.relative_foot_jacobian(), self._e
         self.error[:3] = self.p_desired - p
