@@ -15,6 +15,11 @@ lock (joints the step drives out of their range held at it by a level above all 
 of errors: it stacks them into the rows and offsets, then runs :func:`solve_stack` (numba
 compiles it once per tuple length; the copy costs less than NumPy's ``concatenate`` calls).
 
+The level kernels are compiled with sums re-associated (``fastmath`` "reassoc" and
+"contract" only: no NaN/inf assumptions, so every finiteness check holds), which lets the
+dot products vectorise: rounding moves by ≈ 1e-16 relative, far inside the 1e-10 the tests
+require against the reference, and a 16-row posture level costs about half.
+
 The kernels return a status instead of raising: 1 on anything non-finite or so extreme that
 the reference rescales it; the caller then redoes the solve with the reference, which raises
 the documented errors or rescales.
@@ -24,7 +29,17 @@ from __future__ import annotations
 
 import math
 
+from wbc import kernels
 from wbc.kernels import njit
+
+if kernels.HAVE_NUMBA:
+    import numba
+
+    def _njit_sums(fn):
+        """``njit`` with sums re-associated (vectorised dot products), no NaN/inf assumptions."""
+        return numba.njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract"})(fn)
+else:  # pragma: no cover - exercised only where numba is absent
+    _njit_sums = njit
 
 __all__ = ["RANGE_TOL", "solve_levels", "solve_stack"]
 
@@ -99,7 +114,7 @@ _COND2 = 1e-4
 stays ≈ 1e-11 relative, as accurate as the eigen path needs to be."""
 
 
-@njit
+@_njit_sums
 def _pinv_t_cholesky(Jt, damping, threshold, tol, Jpt, G, L):
     """(J̃⁺)ᵀ = G⁻¹ J̃ into Jpt when every singular value of J̃ is certainly outside the damping
     zone and the rank tolerances (then each weight is exactly 1/σ²) and J̃ is well
@@ -168,7 +183,7 @@ def _combine(U, G, W, out):
                 out[j, k] += uw * W[i, k]
 
 
-@njit
+@_njit_sums
 def _pinv_t(Jt, damping, threshold, tol, Jpt, Jpd, G, U, W):
     """(J̃^†)ᵀ, exact, into Jpt (m, n) and (J̃⁺)ᵀ, damped, into Jpd for a finite, non-extreme
     J̃ (m, n): ``pseudoinverse._pinv_pair_t`` with c = 1 (through Cholesky when no direction
@@ -240,7 +255,7 @@ def _unit_column(J, i):
     return 0
 
 
-@njit
+@_njit_sums
 def solve_level(J, e, r, Jt_all, Jpt_all, dq, damping, threshold, rank_tol, work):
     """One task level of ``RecursiveSolver`` (rows r..r+m of the stacked buffers).
 
@@ -340,7 +355,7 @@ def solve_level(J, e, r, Jt_all, Jpt_all, dq, damping, threshold, rank_tol, work
     return 0
 
 
-@njit
+@_njit_sums
 def solve_identity(e, r, Jt_all, Jpt_all, dq, work):
     """The joint-space (identity) last level: Δq += P (e − Δq), P v = v − J̃⁺ᵀ-stack (J̃ v)."""
     n = dq.shape[0]
