@@ -2,11 +2,12 @@
 
 In Python a control tick costs what its *calls* cost: each NumPy or Pinocchio call is about a
 microsecond of overhead, whatever the (tiny) arithmetic of a 6 × 28 Jacobian. These kernels
-fuse the small linear algebra of one tick into a handful of calls. The kinematics, pose-task
-and solver kernels live beside their NumPy references (``wbc.model.compiled``,
-``wbc.tasks.compiled``, ``wbc.solver.compiled``); this module holds the switch (``ENABLED``,
-``resolve``, ``njit``) and the kernels of the other layers (CoM, posture and limit tasks, the
-command limits, ZMP estimate, filters, regulator, sag compensation, safety, simulator).
+fuse the small linear algebra of one tick into a handful of calls. The kinematics, task,
+solver and command-limit kernels live beside their NumPy references (``wbc.model.compiled``,
+``wbc.tasks.compiled``, ``wbc.solver.compiled``, ``wbc.controller.compiled``); this module
+holds the switch (``ENABLED``, ``resolve``, ``njit``), shared helpers and the kernels not yet
+moved beside their layers (ZMP estimate, filters, regulator, sag compensation, safety,
+simulator).
 
 Why numba: it compiles these loops to machine code from the Python source, ships wheels for
 every platform Pinocchio and MuJoCo ship for, and caches the compiled code on disk
@@ -75,49 +76,7 @@ njit = _njit
 """Compile a kernel (cached on disk, NumPy's error model); the plain function without numba."""
 
 
-# ----- the command -----------------------------------------------------------------------------
-
-
-@_njit
-def apply_limits(q, dq, lower, upper, q_prev, max_step, q_ref, dq_out):
-    """The command limits of ``WholeBodyController._apply_limits``, in one call.
-
-    ``d = q + Δq − q_prev``; if ``ρ = max |d_i| / step_i > 1`` the whole change is scaled by
-    1/ρ (speed limits, keeping its direction); then ``q_ref = clip(q_prev + d, lower,
-    upper)``. Copies Δq into ``dq_out`` and ``q_ref`` into ``q_prev``. Returns (number of
-    joints clamped to their range, speed scale ≤ 1), or (−1, 1.0) with nothing written when Δq
-    is not finite.
-    """
-    n = q.shape[0]
-    for i in range(n):
-        if not math.isfinite(dq[i]):
-            return -1, 1.0
-    ratio = -math.inf
-    nan = False
-    for i in range(n):
-        dq_out[i] = dq[i]
-        x = q[i] + dq[i]
-        d = x - q_prev[i]
-        q_ref[i] = d
-        r = abs(d) / max_step[i]
-        if r != r:
-            nan = True  # np.max propagates NaN, and NaN > 1 is False: no scaling
-        elif r > ratio:
-            ratio = r
-    scale = 1.0
-    if ratio > 1.0 and not nan:
-        scale = 1.0 / ratio
-        for i in range(n):
-            q_ref[i] /= ratio
-    saturated = 0
-    for i in range(n):
-        x = q_ref[i] + q_prev[i]
-        if x < lower[i] or x > upper[i]:
-            saturated += 1
-        x = min(max(x, lower[i]), upper[i])
-        q_ref[i] = x
-        q_prev[i] = x
-    return saturated, scale
+# ----- shared helpers ------------------------------------------------------------------------
 
 
 @_njit
@@ -131,19 +90,6 @@ def all_within(x, bound):
 
 
 @_njit
-def com_task(desired, com, regulator_out, has_regulator, gain, velocity, dt, error, injection, e):
-    """The CoM task after its regulator: ``error = desired − com``, ``injection[:2] =
-    regulator_out`` (if any), ``e = gain · (error + injection) + velocity · dt``."""
-    if has_regulator:
-        injection[0] = regulator_out[0]
-        injection[1] = regulator_out[1]
-    for i in range(3):
-        error[i] = desired[i] - com[i]
-        e[i] = gain[i] * (error[i] + injection[i])
-        e[i] += velocity[i] * dt
-
-
-@_njit
 def copy_finite(a, b, a_out, b_out):
     """Copy a, b (same length) into a_out, b_out if all finite; False (nothing copied) if not."""
     for i in range(a.shape[0]):
@@ -153,21 +99,6 @@ def copy_finite(a, b, a_out, b_out):
         a_out[i] = a[i]
         b_out[i] = b[i]
     return True
-
-
-@_njit
-def joint_limit_error(q, q_med, minus_beta, scale, error):
-    """``error = (q − q_med) · (−β · scale)`` (the joint-limit task)."""
-    for i in range(q.shape[0]):
-        error[i] = (q[i] - q_med[i]) * (minus_beta * scale[i])
-
-
-@_njit
-def posture_error(desired, q, index, gain, error, e):
-    """``error = desired − q[index]``, ``e = gain · error`` (the posture task)."""
-    for i in range(index.shape[0]):
-        error[i] = desired[i] - q[index[i]]
-        e[i] = gain[i] * error[i]
 
 
 # ----- filters and the ZMP regulator -----------------------------------------------------------

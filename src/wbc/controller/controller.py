@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wbc import kernels
+from wbc.controller import compiled
 from wbc.controller.sag import SagCompensation
 from wbc.exceptions import InvalidConfiguration, SensorError, SolverError, TaskDefinitionError
 from wbc.model.kinematics import Kinematics
@@ -69,9 +70,10 @@ class WholeBodyController:
     dt [s]: control period. reference_foot: ``"left"`` or ``"right"``. damping/threshold:
     the solver's singularity-robust pseudo-inverse. blend_time [s]: default ramp for stack
     changes. zmp_estimator: defaults to one built from the robot's force-sensor positions.
-    jit: the compiled kernels of ``wbc.kernels`` for the kinematics, the tasks, the solver and
-    the limits (None: when numba is available); False is the plain NumPy path (the reference:
-    both give the same commands to rounding).
+    jit: the compiled kernels (numba; ``compiled`` beside each layer's NumPy code) for the
+    kinematics, the tasks, the ZMP estimate, the solver and the limits, chosen here once (None:
+    when numba is available); False is the plain NumPy path (the reference: both give the same
+    commands to rounding). The ZMP regulator and filters still follow ``kernels.ENABLED``.
     """
 
     def __init__(
@@ -377,7 +379,7 @@ class WholeBodyController:
     def _apply_limits_jit(self, q: np.ndarray, dq: np.ndarray) -> bool:
         """``_apply_limits`` in one compiled call; False (nothing done) if Δq is not finite."""
         robot = self.robot
-        saturated, scale = kernels.apply_limits(
+        saturated, scale = compiled.apply_limits(
             q, dq, robot.lower, robot.upper, self._q_ref_prev, self._max_step, self.q_ref,
             self.info.dq,
         )

@@ -9,6 +9,7 @@ import numpy as np
 
 from wbc import kernels
 from wbc.model.kinematics import Kinematics
+from wbc.tasks import compiled
 from wbc.tasks.task import Task, TickContext, check_gain, check_vector
 
 if TYPE_CHECKING:
@@ -127,7 +128,7 @@ class ComTask(Task):
         if jit:  # the same arithmetic in one compiled call (the regulator reads com only)
             regulator = self.regulator
             out = _NO_INJECTION if regulator is None else regulator.update(ctx.zmp, com, ctx.dt)
-            kernels.com_task(self.desired, com, out, regulator is not None, self._gain,
+            compiled.com_task(self.desired, com, out, regulator is not None, self._gain,
                              self.velocity, ctx.dt + self.lead, self.error, self.injection, self._e)
             return kin.com_jacobian(), self._e
         np.subtract(self.desired, com, out=self.error)

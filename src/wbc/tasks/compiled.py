@@ -1,4 +1,5 @@
-"""Compiled (numba) kernels of the tasks: a pose task's error and solver input.
+"""Compiled (numba) kernels of the tasks: the errors and solver inputs of the pose, CoM,
+posture and joint-limit tasks.
 
 The NumPy reference is each task's ``compute`` on the NumPy path (``Kinematics(jit=False)``).
 """
@@ -10,7 +11,7 @@ import numpy as np
 from wbc.kernels import njit as _njit
 from wbc.model.compiled import orientation_error
 
-__all__ = ["pose_task"]
+__all__ = ["com_task", "joint_limit_error", "pose_task", "posture_error"]
 
 
 @_njit
@@ -29,3 +30,31 @@ def pose_task(R, p, Rd, pd, gain, velocity, dt, rows0, rows1, error, e):
         error[i] = full[rows0 + i]
         e[i] = gain[i] * error[i]
         e[i] += velocity[i] * dt
+
+
+@_njit
+def com_task(desired, com, regulator_out, has_regulator, gain, velocity, dt, error, injection, e):
+    """The CoM task after its regulator: ``error = desired − com``, ``injection[:2] =
+    regulator_out`` (if any), ``e = gain · (error + injection) + velocity · dt``."""
+    if has_regulator:
+        injection[0] = regulator_out[0]
+        injection[1] = regulator_out[1]
+    for i in range(3):
+        error[i] = desired[i] - com[i]
+        e[i] = gain[i] * (error[i] + injection[i])
+        e[i] += velocity[i] * dt
+
+
+@_njit
+def joint_limit_error(q, q_med, minus_beta, scale, error):
+    """``error = (q − q_med) · (−β · scale)`` (the joint-limit task)."""
+    for i in range(q.shape[0]):
+        error[i] = (q[i] - q_med[i]) * (minus_beta * scale[i])
+
+
+@_njit
+def posture_error(desired, q, index, gain, error, e):
+    """``error = desired − q[index]``, ``e = gain · error`` (the posture task)."""
+    for i in range(index.shape[0]):
+        error[i] = desired[i] - q[index[i]]
+        e[i] = gain[i] * error[i]

@@ -6,9 +6,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from wbc import kernels
 from wbc.model.kinematics import Kinematics
 from wbc.model.robot import RobotModel
+from wbc.tasks import compiled
 from wbc.tasks.task import Task, TickContext, check_gain
 
 
@@ -61,7 +61,7 @@ class JointLimitTask(Task):
 
     def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[None, np.ndarray]:
         if kin.jit:  # the same arithmetic in one compiled call
-            kernels.joint_limit_error(kin.q, self.q_med, -self._beta, self._scale, self.error)
+            compiled.joint_limit_error(kin.q, self.q_med, -self._beta, self._scale, self.error)
             return None, self.error
         np.subtract(kin.q, self.q_med, out=self.error)
         self.error *= -self._beta * self._scale

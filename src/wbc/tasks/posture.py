@@ -6,9 +6,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from wbc import kernels
 from wbc.model.kinematics import Kinematics
 from wbc.model.robot import RobotModel
+from wbc.tasks import compiled
 from wbc.tasks.task import Task, TickContext, check_vector
 
 
@@ -52,7 +52,7 @@ class PostureTask(Task):
         if self.desired is None:
             self.reset(kin)
         if kin.jit:  # the same arithmetic in one compiled call
-            kernels.posture_error(self.desired, kin.q, self.index, self._gain, self.error, self._e)
+            compiled.posture_error(self.desired, kin.q, self.index, self._gain, self.error, self._e)
             return self.jacobian, self._e
         np.subtract(self.desired, kin.q[self.index], out=self.error)
         np.multiply(self.gain, self.error, out=self._e)
