@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import time
 
 import numpy as np
 import pinocchio as pin
@@ -683,11 +684,15 @@ def test_stack_change_before_start_needs_no_blend(robot):
 # ----- diagnostics -----------------------------------------------------------------------
 def test_info_and_status(robot):
     ctrl = paper_stack(robot, zmp="off", literal=True)
+    ctrl.step(0.24, robot.posture())
+    t0 = time.perf_counter_ns()
     ctrl.step(0.25, robot.posture())
+    wall = time.perf_counter_ns() - t0
     info = ctrl.info
     assert info.t == 0.25 and info.dq.shape == (robot.n,)
-    assert set(info.timings_ns) == set(STAGES) and all(v >= 0 for v in info.timings_ns.values())
-    assert sum(info.timings_ns.values()) > 0
+    assert set(info.timings_ns) == set(STAGES)
+    assert all(v > 0 for v in info.timings_ns.values())  # each stage ran, timed in ns
+    assert sum(info.timings_ns.values()) <= wall  # ... within this tick
     lines = ctrl.status().splitlines()
     assert len(lines) == 3 and lines[0].startswith("0: feet") and "joint_limits" in lines[2]
 
@@ -776,3 +781,24 @@ def test_reset_with_the_held_command_rejects_bad_input(robot):
         ctrl.reset(robot.posture(), q_command=robot.posture()[:3])
     with pytest.raises(InvalidConfiguration, match="start_blend"):
         ctrl.reset(robot.posture(), q_command=robot.posture(), start_blend=-1.0)
+
+
+def test_jit_false_is_chosen_once_for_the_solver_and_the_zmp_estimate(robot, monkeypatch):
+    """``jit=False`` at construction: the solver and the ZMP estimate never call their
+    compiled kernels (made to fail here), whatever the global default says."""
+    from wbc.solver import compiled
+
+    def fail(*args, **kwargs):
+        raise AssertionError("a compiled kernel ran")
+
+    ctrl = WholeBodyController(robot, [RelativeFootPoseTask(), ComTask(), JointLimitTask(robot)],
+                               jit=False)
+    assert not (ctrl.solver.jit or ctrl.zmp_estimator.jit or ctrl.kin.jit)
+    for name in ("solve_stack", "solve_levels"):
+        monkeypatch.setattr(compiled, name, fail)
+    monkeypatch.setattr(kernels, "zmp_estimate", fail)
+    q = robot.posture()
+    forces = {"left": np.full(4, 10.0), "right": np.full(4, 12.0)}
+    for k in range(3):
+        q = ctrl.step(k * 0.001, q, forces).copy()
+    assert ctrl.info.zmp.valid and not ctrl.info.faults

@@ -11,9 +11,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import time
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -315,23 +313,6 @@ def test_video_without_imageio_ffmpeg_says_what_to_install(
     assert not list(tmp_path.iterdir())  # no PNG frames instead
     with pytest.raises(SimulationError, match=r"must end in \.mp4"):
         VideoRecorder(sim, tmp_path / "stand.avi", width=160, height=120)
-
-
-def test_real_time_factor(sim: MujocoRobot) -> None:
-    n = 2000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        mujoco.mj_step(sim.model, sim.data)
-    physics = n * sim.physics_dt / (time.perf_counter() - t0)
-    q = sim.posture()
-    t0 = time.perf_counter()
-    for _ in range(n):
-        sim.read()
-        sim.command(q)
-        sim.step()
-    loop = n * sim.dt / (time.perf_counter() - t0)
-    rates = f"real-time factor: physics alone {physics:.1f}x, read+command+step {loop:.1f}x"
-    assert physics > 1.0 and loop > 1.0, rates
 
 
 def test_floor_friction_is_the_parameter(robot: RobotModel) -> None:

@@ -9,6 +9,7 @@ import numpy as np
 
 from wbc import kernels
 from wbc.model.kinematics import Kinematics
+from wbc.tasks import compiled
 from wbc.tasks.task import Task, TickContext, check_gain, check_vector
 
 if TYPE_CHECKING:
@@ -62,6 +63,7 @@ class ComTask(Task):
         )
         self._align: tuple[float, np.ndarray] | None = None
         self._align_applied = np.zeros(2)
+        self._align_done = False
         self.regulator = regulator
         self.desired: np.ndarray | None = None
         self.velocity = np.zeros(3)
@@ -83,6 +85,7 @@ class ComTask(Task):
             self.regulator.reset()
         self._align = None
         self._align_applied[:] = 0.0
+        self._align_done = False
 
     def support_centre(self, kin: Kinematics) -> np.ndarray:
         """The point (x, y) [m] of the segment between the sole centres closest to the CoM."""
@@ -99,12 +102,17 @@ class ComTask(Task):
             self._align = (t, self.support_centre(kin) - self.desired[:2])
         t0, offset = self._align
         duration = self.align_to_support
+        if self._align_done and t - t0 >= duration:  # the whole shift, applied before
+            if self.reference is not None:  # the reference rewrote the target this tick
+                self.desired[:2] += offset
+            return
         s = 1.0 if duration <= 0 else min(max((t - t0) / duration, 0.0), 1.0)
         shift = (s * s * (3.0 - 2.0 * s)) * offset
         if self.reference is not None:  # the reference rewrote the target this tick
             self._align_applied[:] = 0.0
         self.desired[:2] += shift - self._align_applied
         self._align_applied[:] = shift
+        self._align_done = s >= 1.0
 
     def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[np.ndarray, np.ndarray]:
         jit = kin.jit
@@ -120,7 +128,7 @@ class ComTask(Task):
         if jit:  # the same arithmetic in one compiled call (the regulator reads com only)
             regulator = self.regulator
             out = _NO_INJECTION if regulator is None else regulator.update(ctx.zmp, com, ctx.dt)
-            kernels.com_task(self.desired, com, out, regulator is not None, self._gain,
+            compiled.com_task(self.desired, com, out, regulator is not None, self._gain,
                              self.velocity, ctx.dt + self.lead, self.error, self.injection, self._e)
             return kin.com_jacobian(), self._e
         np.subtract(self.desired, com, out=self.error)
