@@ -14,9 +14,10 @@
    sensor line, 41.5 mm).
 3. Design: admissible gains keep an extra delay margin ≥ ``DESIGN_DELAY_MARGIN`` and a
    sensitivity peak ≤ 2. On x (the sway that pushes excite), kv and the velocity cut-off of
-   `DelayRobustDamping` settle ε fastest into ±7 mm after 1 N·s (the 1 cm recovery band less
-   3 mm for the feet's CoP offsets and the sensor errors), ties within 2 % going to the larger
-   delay margin; on y, where ε (each foot's own CoP, weighted) does not measure
+   `DelayRobustDamping` settle ε fastest into the 1 cm band after 1 N·s while its swing back
+   past the centre stays within ``DESIGN_SWING`` (so that each foot's ZMP, offset ≈ 3.4 mm
+   inward at the stance, stays in the band too), ties within 2 % going to the larger delay
+   margin; on y, where ε (each foot's own CoP, weighted) does not measure
    the lateral balance, the same cut-off with the largest admissible kv. Admissible also means
    that the plant's encoder quantisation, differentiated, shakes the CoM reference by at most
    ``NOISE_BUDGET``. The table compares
@@ -51,9 +52,10 @@ _DEFAULT = DelayRobustDamping()
 DEFAULT_KV, DEFAULT_FC = _DEFAULT.kv, _DEFAULT.velocity_cutoff_hz[0]
 SENSOR_LINE = 0.0415
 RECOVERY_BAND = 0.01  # [m] the summary's recovery band (wbc.scenarios.metrics)
-#: [m] the band the design settles into: the recovery band less 3 mm for each foot's CoP
-#: offset at the stance (≈ 3 mm inward) and the force sensors' noise and bias
-DESIGN_BAND = 0.007
+#: [m] the largest swing of ε past the centre after the 1 N·s push: each foot's ZMP must come
+#: back within the 1 cm band, and at the stance each foot's CoP sits ≈ 3.4 mm inward with
+#: ≈ 0.3 mm of sensor noise, so ε may swing back √(10² − 3.4²) − 3·0.33 ≈ 8.4 mm
+DESIGN_SWING = 0.008
 #: [m] the encoder quantisation may shake the CoM reference by at most this (std): a fifth of
 #: the standing target of 1 mm ZMP std per foot
 NOISE_BUDGET = 0.0002  # [m] fore-aft sensor offset: the ZMP cannot go further
@@ -181,14 +183,12 @@ def evaluate(frf: dict, axis: int, k_c: np.ndarray, k_e: np.ndarray) -> dict[str
     short *= 10.0  # 10 N for 0.1 s
     peak = np.abs(long[(t > 0.5) & (t < 2.0)]).max()
 
-    def settling(band):
-        out = np.flatnonzero(np.abs(short) > band)
-        return float(t[out[-1]] - 0.6) if out.size else 0.0
-
+    out = np.flatnonzero(np.abs(short) > RECOVERY_BAND)
+    top = int(np.argmax(np.abs(short)))
     return {"delay_margin_ticks": delay_margin(f, loop),
             "sensitivity_peak": float(np.abs(1.0 / (1.0 + loop)).max()),
-            "recovery_1Ns_s": settling(RECOVERY_BAND),
-            "settling_design_band_s": settling(DESIGN_BAND),
+            "recovery_1Ns_s": float(t[out[-1]] - 0.6) if out.size else 0.0,
+            "swing_back_1Ns_m": float(max(0.0, (-np.sign(short[top]) * short[top:]).max())),
             "sustained_force_n": float(SENSOR_LINE / peak),
             "zmp_peak_1Ns_m": float(np.abs(short).max())}
 
@@ -211,7 +211,7 @@ def noise_injection(kv: float, cutoff: float, sigma: float) -> float:
 
 def _admissible(m: dict[str, float]) -> bool:
     return (m["delay_margin_ticks"] >= DESIGN_DELAY_MARGIN and m["sensitivity_peak"] <= 2.0
-            and m["noise_injection_m"] <= NOISE_BUDGET)
+            and m["noise_injection_m"] <= NOISE_BUDGET and m["swing_back_1Ns_m"] <= DESIGN_SWING)
 
 
 def design(frf: dict, sigma: np.ndarray) -> list[tuple[float, float, dict]]:
@@ -224,13 +224,14 @@ def design(frf: dict, sigma: np.ndarray) -> list[tuple[float, float, dict]]:
             m["noise_injection_m"] = noise_injection(kv, cutoff, sigma[0])
             if _admissible(m):
                 candidates.append((round(float(kv), 2), cutoff, m))
-    fastest = min(c[2]["settling_design_band_s"] for c in candidates)
-    ties = [c for c in candidates if c[2]["settling_design_band_s"] <= 1.02 * fastest]
+    fastest = min(c[2]["recovery_1Ns_s"] for c in candidates)
+    ties = [c for c in candidates if c[2]["recovery_1Ns_s"] <= 1.02 * fastest]
     x = max(ties, key=lambda c: c[2]["delay_margin_ticks"])
     cutoff, y = x[1], None
     for kv in np.arange(0.05, 1.55, 0.05):  # y: the same filter, the most damping admissible
         m = evaluate(frf, 1, damping(w, kv, cutoff), 0 * w)
         m["noise_injection_m"] = noise_injection(kv, cutoff, sigma[1])
+        m["swing_back_1Ns_m"] = 0.0  # ε_y does not measure the lateral balance
         if _admissible(m):
             y = (round(float(kv), 2), cutoff, m)
     return [x, y]
@@ -287,11 +288,11 @@ def _analyse(frf: dict) -> None:
         writer.writeheader()
         writer.writerows(rows)
     print(f"{'axis':4} {'regulator':31} {'kv':>5} {'fc':>5} {'DM':>6} {'S':>5} {'rec':>6} "
-          f"{'rec7':>6} {'Fmax':>6} {'noise':>7}")
+          f"{'swing':>7} {'Fmax':>6} {'noise':>7}")
     for r in rows:
         print(f"{r['axis']:4} {r['regulator']:31} {r['kv_s'] or '':>5} {r['cutoff_hz'] or '':>5} "
               f"{r['delay_margin_ticks']:6.1f} {r['sensitivity_peak']:5.2f} "
-              f"{r['recovery_1Ns_s']:6.3f} {r['settling_design_band_s']:6.3f} "
+              f"{r['recovery_1Ns_s']:6.3f} {r['swing_back_1Ns_m'] * 1e3:5.1f}mm "
               f"{r['sustained_force_n']:6.2f} {r['noise_injection_m'] * 1e3:6.3f}mm")
     _figure(frf, w)
 

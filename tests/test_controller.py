@@ -571,7 +571,7 @@ def test_zmp_integral_moves_the_com_back_under_a_forward_zmp(robot):
 def test_velocity_damping_needs_a_lagging_plant(robot):
     """The damping term −kv·LP₈(ċ) on a kinematic loop: the CoM reaches its reference within
     one tick, so the loop gain is ≈ kv·α/dt (α = 0.049 for 8 Hz at 1 kHz). Below 1 it is
-    stable; the default kv = 0.35 s on x (≈ 17) is not: it needs the servo and body lag of a
+    stable; the default kv = 0.4 s on x (≈ 20) is not: it needs the servo and body lag of a
     real robot or a dynamic simulation (docs/balance.md)."""
     def run(kv):
         ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": kv}, literal=True)
@@ -584,7 +584,7 @@ def test_velocity_damping_needs_a_lagging_plant(robot):
 
     inj, err = run(0.004)  # loop gain ≈ 0.5
     assert inj < 1e-6 and err < 1e-6
-    inj, _ = run(0.35)
+    inj, _ = run(0.4)
     assert inj > 0.01  # a limit cycle held only by the rate limit
 
 

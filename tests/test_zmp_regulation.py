@@ -200,7 +200,7 @@ def test_damping_reset_clears_filter_and_integral(estimator):
 
 def test_default_gains_and_delay_margins_are_declared():
     reg = DelayRobustDamping()
-    assert reg.kv == (0.35, 0.2) and reg.velocity_cutoff_hz == (8.0, 8.0)
+    assert reg.kv == (0.4, 0.2) and reg.velocity_cutoff_hz == (8.0, 8.0)
     assert reg.delay_margin == DESIGN_DELAY_MARGIN == 6
     assert PaperPD().delay_margin > 6  # docs/balance.md: the 1 Hz PD stands far more
 

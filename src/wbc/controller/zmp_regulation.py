@@ -165,9 +165,10 @@ class DelayRobustDamping(ZmpRegulator):
     leg-contact mode. Admissible gains keep ``DESIGN_DELAY_MARGIN`` ticks of delay margin
     beyond the nominal delay, a sensitivity peak ≤ 2 and an injection of at most 0.2 mm from
     the encoder quantisation; on x, kv and the cut-off settle the ZMP fastest after a 1 N·s
-    push (into ±7 mm: the recovery band less a margin for sensor errors and each foot's CoP
-    offset), on y the same cut-off takes the largest admissible kv. Result: kv (0.35, 0.2) s
-    at 8 Hz, extra delay margins 14 and 6.5 ticks. The previous gains (kv = 0.8 s on both
+    push with a swing back past the centre of at most 8 mm (so that each foot's ZMP, offset
+    ≈ 3.4 mm inward at the stance, comes back into the 1 cm band too); on y the same cut-off
+    takes the largest admissible kv. Result: kv (0.4, 0.2) s at 8 Hz, extra delay margins 11
+    and 6.5 ticks. The previous gains (kv = 0.8 s on both
     axes, 20 Hz) crossed over at 80 Hz on y, unstable at 2 ticks: with 1 tick of delay they
     rocked at 28 Hz, as the identified loop predicts.
     ``delay_margin`` [ticks]: what the safety supervisor reads (it fades the regulator out
@@ -178,7 +179,7 @@ class DelayRobustDamping(ZmpRegulator):
 
     def __init__(
         self,
-        kv: float | tuple[float, float] = (0.35, 0.2),
+        kv: float | tuple[float, float] = (0.4, 0.2),
         velocity_cutoff_hz: float | tuple[float, float] = 8.0,
         ki: float | tuple[float, float] = (0.0, 0.0),
         tau: float = 5.0,
