@@ -433,7 +433,7 @@ def _plant_arguments(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("--plant", choices=PLANT_NAMES, default=DEFAULT_PLANT,
                    help="simulated plant: default (the robot config's plant: delay, "
-                   f"quantisation, sensor errors, model error) or ideal (default {DEFAULT_PLANT})")
+                   "quantisation, sensor errors, model error) or ideal (none of them)")
     p.add_argument("--command-delay", type=int, default=None, metavar="TICKS",
                    help="override the plant's command delay [control ticks]")
     p.add_argument("--model-error", type=float, default=None, metavar="FRACTION",

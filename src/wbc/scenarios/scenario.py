@@ -16,8 +16,8 @@ from wbc.sim.plant import PLANT_NAMES, PlantError, PlantProfile
 DEFAULT_PLANT = "default"
 """The plant a `Scenario` simulates unless told otherwise: ``"ideal"`` (the old plant: no
 delay, exact sensors and model) or ``"default"`` (the robot configuration's ``plant:`` profile,
-`wbc.sim.plant.PlantProfile.from_robot`). Ideal until the ZMP regulator is stable on the
-delayed plant."""
+`wbc.sim.plant.PlantProfile.from_robot`: what a real robot has, the default since the ZMP
+regulator was designed for it, docs/balance.md)."""
 
 
 class ScenarioError(WbcError):
