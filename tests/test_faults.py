@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from wbc.exceptions import FaultSpecError
+from wbc.interface import RobotInterface, RobotState
 from wbc.scenarios import Scenario, ScenarioError, run_scenario
 from wbc.sim.faults import FAULT_KINDS, Fault, FaultyRobot, describe_faults, parse_fault
-from wbc.sim.interface import RobotInterface, RobotState
 
 # --- the wrapper, on a fake robot (no simulator) --------------------------------------------------
 

@@ -21,12 +21,12 @@ from wbc.cli import build_parser
 from wbc.controller import paper_stack
 from wbc.controller.safety import SafetySupervisor
 from wbc.exceptions import WbcError
+from wbc.interface import RobotState
 from wbc.model.robot import ASSETS, robot_from_config
 from wbc.scenarios import Push, Scenario
 from wbc.sensing.plausibility import EncoderPlausibility, ForcePlausibility
 from wbc.sensing.zmp import HOAP3_SENSOR_XY, ZmpEstimator
 from wbc.sim.faults import Fault, parse_fault
-from wbc.sim.interface import RobotState
 from wbc.tasks import ComTask, FrameTask, PostureTask, RelativeFootPoseTask
 
 SETTINGS = settings(max_examples=60, deadline=None,

@@ -19,9 +19,9 @@ from wbc.controller.safety import (
     support_polygon,
 )
 from wbc.exceptions import SafetyConfigError
+from wbc.interface import RobotState
 from wbc.model.kinematics import Kinematics
 from wbc.scenarios import Push, Scenario, run_scenario
-from wbc.sim.interface import RobotState
 
 G = 9.81
 

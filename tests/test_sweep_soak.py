@@ -58,7 +58,9 @@ def test_table_round_trip_and_polar_plot(tmp_path):
     for col in ("direction_deg", "duration_s", "force_n", "impulse_ns", "zmp", "fell",
                 "recovery_time_s", "peak_zmp_err_m"):
         assert col in header
-    png = save_push_map(back, tmp_path / "push_map.png")
+    largest = {k: {m: largest_survived(back, k, m) for m in ("damping", "off")}
+               for k in ("short", "sustained")}
+    png = save_push_map(largest, tmp_path / "push_map.png")
     assert png.stat().st_size > 20_000
 
 

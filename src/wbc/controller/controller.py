@@ -28,6 +28,7 @@ from wbc.model.robot import SIDES, RobotModel
 from wbc.sensing.zmp import ZmpEstimator, ZmpMeasurement
 from wbc.solver.recursive import RecursiveSolver, StackLevel
 from wbc.tasks.joint_limits import JointLimitTask
+from wbc.tasks.regulator import RegulatorGate
 from wbc.tasks.task import Task, TickContext
 
 STAGES = ("kinematics", "tasks", "solve", "limits")
@@ -124,6 +125,16 @@ class WholeBodyController:
     def tasks(self) -> tuple[Task, ...]:
         """The current stack, highest priority first."""
         return tuple(self._tasks)
+
+    def regulator_gate(self) -> RegulatorGate | None:
+        """The gate of the first task with a ZMP regulator (`wbc.tasks.RegulatorGate`: a
+        supervisor fades the injection with it), the same on every call; None if no task
+        regulates the ZMP."""
+        for t in self._tasks:
+            gate = t.regulator_gate()
+            if gate is not None:
+                return gate
+        return None
 
     def task(self, name: str) -> Task:
         """The task of that name; TaskDefinitionError lists the names otherwise."""
@@ -274,7 +285,7 @@ class WholeBodyController:
         elapsed = t - self.t
         self.t = t
         t0 = _now()
-        self.kin._update(arr)
+        self.kin.update_checked(arr)
         t1 = _now()
 
         ctx = self._ctx
@@ -398,9 +409,8 @@ class WholeBodyController:
             raise
         R_left, R_right = self.kin.sole_rotations()
         estimator = self.zmp_estimator
-        if type(estimator) is ZmpEstimator:  # not a subclass with an update of its own
-            return estimator.update_shared(f_left, f_right, R_left, R_right)
-        return estimator.update(f_left, f_right, R_left, R_right)
+        update = getattr(estimator, "update_shared", None) or estimator.update  # a stand-in: update
+        return update(f_left, f_right, R_left, R_right)
 
     def _finish_jit(self, t: float, q: np.ndarray, dq: np.ndarray,
                     forces: Mapping[str, np.ndarray] | None) -> bool:

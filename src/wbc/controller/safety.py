@@ -45,6 +45,7 @@ import numpy as np
 from wbc import kernels
 from wbc.controller.controller import WholeBodyController
 from wbc.exceptions import SafetyConfigError, WbcError
+from wbc.interface import RobotState
 from wbc.model.robot import SIDES
 from wbc.sensing.plausibility import (
     EncoderPlausibility,
@@ -52,46 +53,12 @@ from wbc.sensing.plausibility import (
     ForcePlausibility,
     LatencyMonitor,
 )
-from wbc.sim.interface import RobotState
+from wbc.tasks.regulator import RegulatorGate
 
 __all__ = ["FallDetector", "SafetySupervisor", "Watchdog", "support_polygon"]
 
 GRAVITY = 9.81
 SAFE_STATE_ACTION = "controller stopped; q_ref held at the last command"
-
-
-class RegulatorGate:
-    """Wraps a ZMP regulator so that its injection can be faded out and back in.
-
-    The inner regulator keeps running (its filters stay current); its output is scaled by
-    ``scale``, which moves toward ``target`` (0 or 1) at ``1 / ramp`` per second. Attribute
-    access falls through to the inner regulator.
-    """
-
-    def __init__(self, inner: Any, ramp: float = 0.3):
-        self.inner = inner
-        self.ramp = float(ramp)
-        self.scale = 1.0
-        self.target = 1.0
-        self.output = np.zeros(2)
-
-    def reset(self) -> None:
-        self.inner.reset()
-        self.output[:] = 0.0
-
-    def update(self, zmp: Any, com: np.ndarray, dt: float) -> np.ndarray:
-        out = self.inner.update(zmp, com, dt)
-        if self.scale != self.target:
-            step = dt / self.ramp if self.ramp > 0 else 1.0
-            self.scale = min(self.target, self.scale + step) if self.target > self.scale else max(
-                self.target, self.scale - step)
-        np.multiply(out, self.scale, out=self.output)
-        return self.output
-
-    def __getattr__(self, name: str) -> Any:
-        if name == "inner":
-            raise AttributeError(name)
-        return getattr(self.inner, name)
 
 
 #: faults during which the ZMP regulator is faded out (a command delay only beyond the
@@ -414,16 +381,7 @@ class SafetySupervisor:
         w = robot.total_mass * GRAVITY if weight is None else weight
         k = (len(robot.feet["left"].sensor_xy), len(robot.feet["right"].sensor_xy))
         self.forces = ForcePlausibility(w, *k, dt=self.dt, log=self.faults, **dict(force or {}))
-        self.gate: RegulatorGate | None = None
-        for task in controller.tasks:
-            regulator = getattr(task, "regulator", None)
-            if isinstance(regulator, RegulatorGate):  # a second supervisor on this controller
-                self.gate = regulator
-                break
-            if regulator is not None:
-                self.gate = RegulatorGate(regulator)
-                task.regulator = self.gate
-                break
+        self.gate: RegulatorGate | None = controller.regulator_gate()
         self.off_faults = REGULATOR_OFF_FAULTS
         jit = {"jit": controller.jit}  # the checks take the controller's path by default
         self.encoders = EncoderPlausibility(robot.velocity_limit, self.dt, robot.joint_names,
@@ -431,7 +389,7 @@ class SafetySupervisor:
         if not (isinstance(nominal_delay, int | np.integer) and nominal_delay >= 0):
             raise SafetyConfigError(f"nominal_delay must be an int >= 0 [ticks], got "
                                        f"{nominal_delay!r}")
-        margin = 0 if self.gate is None else int(getattr(self.gate.inner, "delay_margin", 0))
+        margin = 0 if self.gate is None else self.gate.delay_margin
         self.latency = LatencyMonitor(robot.n, log=self.faults,
                                       **({"expected": int(nominal_delay), "tolerated": margin}
                                          | dict(latency or {})))

@@ -17,7 +17,6 @@ out only beyond that).
 from __future__ import annotations
 
 import inspect
-from abc import ABC, abstractmethod
 
 import numpy as np
 
@@ -25,33 +24,12 @@ from wbc import kernels
 from wbc.exceptions import InvalidGain
 from wbc.sensing.filters import FilteredDerivative, LowPass, lowpass_alpha
 from wbc.sensing.zmp import ZmpMeasurement
+from wbc.tasks.regulator import ZmpRegulator
 from wbc.validation import real
 
 REGULATORS = ("off", "paper", "damping")
 _ZERO2 = np.zeros(2)
 _ZERO2.flags.writeable = False  # read-only, like ZmpMeasurement.error
-
-
-class ZmpRegulator(ABC):
-    """Turns a ZMP measurement (and the CoM) into a CoM-reference offset on x, y [m].
-
-    ``delay_margin`` [ticks]: command delay beyond the plant's nominal one that the regulator
-    stands (0: not known; the safety supervisor then fades it out on any extra delay).
-    """
-
-    delay_margin: int = 0
-
-    def __init__(self, dt: float):
-        self.dt = real(dt, "regulator dt [s]", InvalidGain, minimum=0.0, strict=True)
-        self.output = np.zeros(2)
-
-    @abstractmethod
-    def reset(self) -> None:
-        """Forget the filters' and integrators' state."""
-
-    @abstractmethod
-    def update(self, zmp: ZmpMeasurement | None, com: np.ndarray, dt: float) -> np.ndarray:
-        """The injection (2,) [m] for this tick; ``zmp=None`` or invalid: no ZMP feedback."""
 
 
 class _Gain:

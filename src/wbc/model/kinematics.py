@@ -150,9 +150,9 @@ class Kinematics:
 
     def update(self, q: np.ndarray) -> None:
         """Run the kinematics for joint vector ``q`` [rad], shape (n,)."""
-        self._update(self.robot.check_q(q))
+        self.update_checked(self.robot.check_q(q))
 
-    def _update(self, q: np.ndarray) -> None:
+    def update_checked(self, q: np.ndarray) -> None:
         """``update`` for a ``q`` already checked: float array (n,), finite."""
         model, data = self.model, self.data
         if self.jit:

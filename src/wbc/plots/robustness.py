@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -20,22 +20,25 @@ MODE_STYLE = {
 }
 
 
+Largest = Mapping[str, Mapping[str, Mapping[float, float]]]
+"""kind (``"short"``, ``"sustained"``) → ZMP mode → direction [deg] → the largest push survived
+(impulse [N·s] or force [N]): `wbc.scenarios.sweep.SweepResult.largest`."""
+
+
 def push_map_figure(
-    rows: Sequence[dict[str, Any]], short_duration: float = 0.1, sustained_duration: float = 1.5
+    largest: Largest, short_duration: float = 0.1, sustained_duration: float = 1.5
 ) -> plt.Figure:
     """Polar plots of the largest push survived per direction, one curve per ZMP mode: short
     pushes by impulse [N·s] (left), sustained ones by force [N] (right). 0° is forward, 90° to
     the robot's left (counter-clockwise, seen from above)."""
-    from wbc.scenarios.sweep import largest_survived
-
-    kinds = [k for k in ("short", "sustained") if any(r["kind"] == k for r in rows)]
-    modes = sorted({r["zmp"] for r in rows}, key=lambda m: list(MODE_STYLE).index(m)
-                   if m in MODE_STYLE else 99)
+    kinds = [k for k in ("short", "sustained") if any(largest.get(k, {}).values())]
+    modes = sorted({m for k in kinds for m, best in largest[k].items() if best},
+                   key=lambda m: list(MODE_STYLE).index(m) if m in MODE_STYLE else 99)
     fig, axes = plt.subplots(1, len(kinds), figsize=(6.2 * len(kinds), 6.0),
                              subplot_kw={"projection": "polar"}, squeeze=False)
     for ax, kind in zip(axes[0], kinds, strict=True):
         for mode in modes:
-            best = largest_survived(rows, kind, mode)
+            best = largest[kind].get(mode)
             if not best:
                 continue
             d = np.radians(np.array(list(best)))
@@ -60,9 +63,10 @@ def push_map_figure(
     return fig
 
 
-def save_push_map(rows: Sequence[dict[str, Any]], path: Path, short_duration: float = 0.1,
+def save_push_map(largest: Largest, path: Path, short_duration: float = 0.1,
                   sustained_duration: float = 1.5) -> Path:
-    fig = push_map_figure(rows, short_duration, sustained_duration)
+    """`push_map_figure` written to ``path`` (PNG)."""
+    fig = push_map_figure(largest, short_duration, sustained_duration)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

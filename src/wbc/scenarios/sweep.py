@@ -361,7 +361,7 @@ def sweep_pushes(
 
         out.mkdir(parents=True, exist_ok=True)
         write_table(rows, out / "pushes.csv")
-        save_push_map(rows, out / "push_map.png", grid.short_duration, grid.sustained_duration)
+        save_push_map(result.largest, out / "push_map.png", grid.short_duration, grid.sustained_duration)
         info = {
             "grid": asdict(grid),
             "plant": {**profile.as_dict(), "name": plant},

@@ -249,6 +249,13 @@ class ZmpEstimator:
             values[0:2], values[3:5], vl, vr, wl, wr, alpha, values[7:9], vl or vr, status, (),
         )
 
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        """A subclass with an ``update`` of its own and no ``update_shared``: its
+        ``update_shared`` is its ``update`` (so a control loop calls the subclass's code)."""
+        super().__init_subclass__(**kwargs)
+        if "update" in cls.__dict__ and "update_shared" not in cls.__dict__:
+            cls.update_shared = cls.update  # type: ignore[method-assign]
+
     def update_shared(
         self, f_left: ArrayLike, f_right: ArrayLike, R_left: ArrayLike | None = None,
         R_right: ArrayLike | None = None,

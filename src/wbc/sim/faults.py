@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from wbc.exceptions import FaultSpecError
-from wbc.sim.interface import RobotInterface, RobotState
+from wbc.interface import RobotInterface, RobotState
 from wbc.validation import real
 
 __all__ = [

@@ -1,4 +1,4 @@
-"""MuJoCo simulation of a robot behind `wbc.sim.interface.RobotInterface`.
+"""MuJoCo simulation of a robot behind `wbc.interface.RobotInterface`.
 
 The only module of wbc that imports MuJoCo. `MujocoRobot` builds a scene around the robot's
 MJCF (a floor plane, a light, tracking cameras), holds joint position references, reads the
@@ -46,8 +46,8 @@ from numpy.typing import ArrayLike
 
 from wbc import kernels
 from wbc.exceptions import ModelError, WbcError
+from wbc.interface import RobotState
 from wbc.model.robot import SIDES, RobotModel
-from wbc.sim.interface import RobotState
 from wbc.sim.plant import PlantProfile, force_bias, lag_gain, perturb_bodies, sensor_errors
 from wbc.validation import real
 
@@ -212,7 +212,7 @@ def _view_or_index(array: np.ndarray, index: np.ndarray) -> np.ndarray | None:
 
 
 class MujocoRobot:
-    """A simulated robot implementing `wbc.sim.interface.RobotInterface`.
+    """A simulated robot implementing `wbc.interface.RobotInterface`.
 
     ``friction``: floor sliding friction; ``plant``: how the simulated robot departs from the
     ideal plant (`wbc.sim.plant.PlantProfile`; None: ideal): model error applied to the

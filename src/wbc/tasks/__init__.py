@@ -4,6 +4,7 @@ from wbc.tasks.com import ComReference, ComTask
 from wbc.tasks.frame import FrameTask
 from wbc.tasks.joint_limits import JointLimitTask
 from wbc.tasks.posture import PostureTask
+from wbc.tasks.regulator import RegulatorGate, ZmpRegulator
 from wbc.tasks.relative_foot_pose import RelativeFootPoseTask
 from wbc.tasks.task import Task, TickContext
 
@@ -13,7 +14,9 @@ __all__ = [
     "FrameTask",
     "JointLimitTask",
     "PostureTask",
+    "RegulatorGate",
     "RelativeFootPoseTask",
     "Task",
     "TickContext",
+    "ZmpRegulator",
 ]

@@ -3,16 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from wbc import kernels
 from wbc.model.kinematics import Kinematics
+from wbc.tasks.regulator import RegulatorGate, ZmpRegulator
 from wbc.tasks.task import Task, TickContext, check_gain, check_vector
-
-if TYPE_CHECKING:
-    from wbc.controller.zmp_regulation import ZmpRegulator
 
 _F64 = np.dtype(np.float64)
 _NO_INJECTION = np.zeros(2)
@@ -25,8 +22,10 @@ class ComTask(Task):
     """``ε_CoM&ZMP = CoM_d − CoM + [injection_x, injection_y, 0]`` in the reference sole frame.
 
     The injection comes from a ZMP regulator (``wbc.controller.zmp_regulation``) fed by the
-    foot force sensors; ``regulator=None`` is the plain CoM task. ``error`` holds the pure
-    CoM error ``CoM_d − CoM`` (what a user wants to see), ``injection`` the regulator's part.
+    foot force sensors; ``regulator=None`` is the plain CoM task. `regulator_gate` gives the
+    task's `RegulatorGate` (made on first call), through which the injection can be faded.
+    ``error`` holds the pure CoM error ``CoM_d − CoM`` (what a user wants to see),
+    ``injection`` the regulator's part.
 
     ``lead`` [s] ≥ 0: the reference velocity is fed forward over ``dt + lead`` instead of one
     tick. With ``q_ref = q + Δq`` on the measured ``q``, a position servo of stiffness ``k``
@@ -62,11 +61,35 @@ class ComTask(Task):
         )
         self._align: tuple[float, np.ndarray] | None = None
         self._align_applied = np.zeros(2)
-        self.regulator = regulator
+        self._regulator = regulator
+        self._gate: RegulatorGate | None = None
+        self._active: ZmpRegulator | RegulatorGate | None = regulator  # what compute calls
         self.desired: np.ndarray | None = None
         self.velocity = np.zeros(3)
         self.reference: ComReference | None = None
         self.injection = np.zeros(3)
+
+    @property
+    def regulator(self) -> ZmpRegulator | None:
+        """The ZMP regulator (None: the plain CoM task)."""
+        return self._regulator
+
+    @regulator.setter
+    def regulator(self, regulator: ZmpRegulator | None) -> None:
+        self._regulator = regulator
+        if regulator is None:
+            self._gate = None
+        elif self._gate is not None:
+            self._gate.inner = regulator
+        self._active = self._gate if self._gate is not None else regulator
+
+    def regulator_gate(self, ramp: float = 0.3) -> RegulatorGate | None:
+        """The gate between the regulator and the task (made on first call, with ``ramp`` [s]
+        from 0 to 1), the same on later calls; None without a regulator."""
+        if self._gate is None and self._regulator is not None:
+            self._gate = RegulatorGate(self._regulator, ramp=ramp)
+            self._active = self._gate
+        return self._gate
 
     def set_target(self, position: np.ndarray, velocity: np.ndarray | None = None) -> None:
         """A fixed CoM target [m] (and its velocity [m/s]) in the reference sole frame."""
@@ -79,8 +102,8 @@ class ComTask(Task):
     def reset(self, kin: Kinematics) -> None:
         if self.desired is None:
             self.set_target(kin.com())
-        if self.regulator is not None:
-            self.regulator.reset()
+        if self._active is not None:
+            self._active.reset()
         self._align = None
         self._align_applied[:] = 0.0
 
@@ -118,14 +141,14 @@ class ComTask(Task):
             self._align_target(kin, ctx.t)
         com = kin.com()
         if jit:  # the same arithmetic in one compiled call (the regulator reads com only)
-            regulator = self.regulator
+            regulator = self._active
             out = _NO_INJECTION if regulator is None else regulator.update(ctx.zmp, com, ctx.dt)
             kernels.com_task(self.desired, com, out, regulator is not None, self._gain,
                              self.velocity, ctx.dt + self.lead, self.error, self.injection, self._e)
             return kin.com_jacobian(), self._e
         np.subtract(self.desired, com, out=self.error)
-        if self.regulator is not None:
-            self.injection[:2] = self.regulator.update(ctx.zmp, com, ctx.dt)
+        if self._active is not None:
+            self.injection[:2] = self._active.update(ctx.zmp, com, ctx.dt)
         np.multiply(self.gain, self.error + self.injection, out=self._e)
         self._e += self.velocity * (ctx.dt + self.lead)
         return kin.com_jacobian(), self._e

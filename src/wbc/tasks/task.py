@@ -19,6 +19,7 @@ from wbc.exceptions import InvalidGain, InvalidReference
 if TYPE_CHECKING:
     from wbc.model.kinematics import Kinematics
     from wbc.sensing.zmp import ZmpMeasurement
+    from wbc.tasks.regulator import RegulatorGate
 
 
 @dataclass
@@ -58,6 +59,11 @@ class Task(ABC):
     @abstractmethod
     def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[np.ndarray | None, np.ndarray]:
         """Update ``self.error`` and return the Jacobian and the solver input ``e``."""
+
+    def regulator_gate(self, ramp: float = 0.3) -> RegulatorGate | None:
+        """The gate through which this task's ZMP injection can be faded (`RegulatorGate`);
+        None for a task without a regulator (every task but the CoM task)."""
+        return None
 
     def status(self) -> str:
         """One line: name, dimension, error norm with unit."""
