@@ -78,7 +78,7 @@ class Ours:
 
     def __init__(self, robot) -> None:
         self.robot = robot
-        self.ctrl = paper_stack(robot, zmp=self.zmp, literal=True)
+        self.ctrl = paper_stack(robot, zmp=self.zmp)
         self.q = robot.posture()
         self.ctrl.reset(self.q)
         com = self.ctrl.task("com")

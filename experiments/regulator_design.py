@@ -37,7 +37,7 @@ from dataclasses import replace
 import numpy as np
 from _common import OUT, log
 
-from wbc.controller import paper_stack
+from wbc.controller import default_stack
 from wbc.controller.zmp_regulation import DESIGN_DELAY_MARGIN, DelayRobustDamping, ZmpRegulator
 from wbc.model import load_robot
 from wbc.model.kinematics import Kinematics
@@ -92,7 +92,7 @@ def identify(axis: int, source: str, delay: int, periods: int = 5) -> dict[str, 
     phases = rng.uniform(0.0, 2.0 * np.pi, LINES.size)
     base = np.cos(2.0 * np.pi * (LINES[:, None] / 4.0) * t[None, :] + phases[:, None]).sum(0)
     signal = np.tile(base / np.abs(base).max() * AMPLITUDE[source], periods)
-    ctrl = paper_stack(robot, zmp="off")
+    ctrl = default_stack(robot, zmp="off")
     ctrl.task("com").regulator = _Injection(signal if source == "u" else 0 * signal, axis)
     bot = sim
     state = bot.read()

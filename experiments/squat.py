@@ -25,7 +25,7 @@ _STEPS = [
     ("+ CoM feedforward lead 0.04 s", {"com_lead": 0.04}),
     ("+ CoM target onto the support centre (= default)", {"align_to_support": 0.5}),
 ]
-ABLATION = [("paper's stack as written (literal=True)", dict(_LITERAL))]
+ABLATION = [("paper's stack as written (paper_stack)", dict(_LITERAL))]
 for _label, _change in _STEPS:
     ABLATION.append((_label, {**ABLATION[-1][1], **_change}))
 ABLATION += [

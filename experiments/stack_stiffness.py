@@ -11,7 +11,7 @@ fall (``_common.survives`` counts it as survived).
 
 Candidate keys (all optional):
 
-- ``stack``: keywords of ``paper_stack`` (``pelvis_gain`` … within (0, 1]);
+- ``stack``: options of ``build_stack`` (``pelvis_gain`` … within (0, 1]);
 - ``gain``: ``{task name: g or [g per row]}`` per-tick gains set on the built stack, allowed > 1 (the
   tasks' gain setter caps them at 1, so they are written past it: prototype only);
 - ``move``: ``{task name: priority index}`` (e.g. ``{"pelvis": 1}``: above the CoM);
@@ -55,7 +55,7 @@ from _common import (
 )
 
 import wbc.scenarios.runner as runner
-from wbc.controller import paper_stack
+from wbc.controller import build_stack
 
 _EXTRA = ("gain", "move", "loop")
 
@@ -102,10 +102,12 @@ class _TaskLoop:
             task.desired = self.d0 + self.offset
 
 
-def _stack(robot: Any, *, gain: dict | None = None, move: dict | None = None,
-           loop: dict | None = None, **kw: Any) -> Any:
-    """``paper_stack`` and the candidate's changes on the built controller."""
-    ctrl = paper_stack(robot, **kw)
+def _stack(robot: Any, options: dict | None = None, **kw: Any) -> Any:
+    """``build_stack`` and the candidate's changes (``gain``, ``move``, ``loop`` in
+    ``options``) on the built controller."""
+    options = dict(options or {})
+    gain, move, loop = options.pop("gain", None), options.pop("move", None), options.pop("loop", None)
+    ctrl = build_stack(robot, options, **kw)
     for name, g in (gain or {}).items():
         task = ctrl.task(name)
         task._gain = np.broadcast_to(np.asarray(g, dtype=float), (task.dim,)).copy()  # > 1
@@ -125,7 +127,7 @@ def _stack(robot: Any, *, gain: dict | None = None, move: dict | None = None,
 
 
 def _patch() -> None:
-    runner.paper_stack = _stack  # the runner builds its controller with this
+    runner.build_stack = _stack  # the runner builds its controller with this
 
 
 def _kw(cand: dict, noise: bool = False) -> dict:

@@ -78,7 +78,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--mode", action="append", help="off, paper, damping (repeatable)")
     ap.add_argument("--gains", default="{}", help="zmp_gains as JSON (with a single --mode)")
-    ap.add_argument("--controller", default="{}", help="paper_stack keywords as JSON")
+    ap.add_argument("--controller", default="{}", help="stack options as JSON (wbc.controller.build_stack)")
     ap.add_argument("--label", default="")
     ap.add_argument("--quick", action="store_true", help="no short-push bisections")
     ap.add_argument("--noise", choices=["no", "yes", "both"], default="both")

@@ -13,10 +13,12 @@ how far the CoM (ground truth) moves and the ZMP error, over the first 1.5 s.
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import numpy as np
 from _common import fmt, log, save, table
 
-from wbc.controller import paper_stack
+from wbc.controller import StackConfig, build_stack
 from wbc.model import load_robot
 from wbc.sim.mujoco_backend import MujocoRobot
 
@@ -26,7 +28,7 @@ def run(controller: dict, held: bool, seconds: float = 1.5) -> dict:
     sim = MujocoRobot(robot)
     sim.reset()
     sim.settle(1.0)
-    ctrl = paper_stack(robot, dt=sim.dt, **controller)
+    ctrl = build_stack(robot, controller, dt=sim.dt)
     state = sim.read()
     command = sim.q_ref
     ctrl.reset(state.q, 0.0, q_command=command if held else None)
@@ -62,7 +64,7 @@ def run(controller: dict, held: bool, seconds: float = 1.5) -> dict:
 
 def main() -> None:
     rows, results = [], []
-    for label, controller in (("paper's literal stack", {"literal": True}), ("default stack", {})):
+    for label, controller in (("paper's literal stack", asdict(StackConfig.paper())), ("default stack", {})):
         for held in (False, True):
             r = run(controller, held)
             results.append(r)

@@ -22,7 +22,10 @@ from wbc.controller import (
     DelayRobustDamping,
     PaperPD,
     SquatReference,
+    StackConfig,
     WholeBodyController,
+    build_stack,
+    default_stack,
     paper_stack,
 )
 from wbc.exceptions import (
@@ -85,23 +88,23 @@ def test_paper_stack_is_feet_com_joint_limits(robot):
     # the default stack adds the upper-body posture and the pelvis orientation between the
     # paper's tasks 2 and 3 (docs/experiments.md: without them the squat drifts); posture=False
     # is the paper's bare three-task stack
-    ctrl = paper_stack(robot)
+    ctrl = default_stack(robot)
     assert [t.name for t in ctrl.tasks] == ["feet", "com", "upper_body", "pelvis", "joint_limits"]
-    bare = paper_stack(robot, posture=False)
+    bare = default_stack(robot, StackConfig(posture=False))
     assert [t.name for t in bare.tasks] == ["feet", "com", "joint_limits"]
     assert "waist_pitch" in ctrl.task("upper_body").joints
     assert not any("knee" in j for j in ctrl.task("upper_body").joints)
     assert isinstance(ctrl.tasks[0], RelativeFootPoseTask)
     assert isinstance(ctrl.task("com").regulator, DelayRobustDamping)
-    assert isinstance(paper_stack(robot, zmp="paper").task("com").regulator, PaperPD)
-    assert paper_stack(robot, zmp="off").task("com").regulator is None
+    assert isinstance(default_stack(robot, zmp="paper").task("com").regulator, PaperPD)
+    assert default_stack(robot, zmp="off").task("com").regulator is None
     assert ctrl.task("joint_limits").beta == 1e-3
-    assert paper_stack(robot, zmp="paper", zmp_gains={"kp": 0.1}).task("com").regulator.kp == 0.1
+    assert default_stack(robot, zmp="paper", zmp_gains={"kp": 0.1}).task("com").regulator.kp == 0.1
 
 
 def test_unknown_regulator_name_raises(robot):
     with pytest.raises(InvalidGain, match="off, paper, damping"):
-        paper_stack(robot, zmp="lqr")
+        default_stack(robot, zmp="lqr")
 
 
 def test_empty_stack_raises_solver_error(robot):
@@ -116,7 +119,7 @@ def test_empty_stack_raises_solver_error(robot):
 def test_joint_limit_task_must_be_last(robot):
     with pytest.raises(TaskDefinitionError, match="last"):
         WholeBodyController(robot, [JointLimitTask(robot), ComTask()])
-    ctrl = paper_stack(robot, zmp="off", literal=True)
+    ctrl = paper_stack(robot, zmp="off")
     with pytest.raises(TaskDefinitionError, match="last"):
         ctrl.move_task("joint_limits", 0)
     with pytest.raises(TaskDefinitionError, match="last"):
@@ -129,7 +132,7 @@ def test_joint_limit_task_must_be_last(robot):
 def test_duplicate_task_names_raise(robot):
     with pytest.raises(TaskDefinitionError, match="unique"):
         WholeBodyController(robot, [ComTask(), ComTask()])
-    ctrl = paper_stack(robot, zmp="off", literal=True)
+    ctrl = paper_stack(robot, zmp="off")
     with pytest.raises(TaskDefinitionError, match="unique"):
         ctrl.add_task(ComTask(name="feet"))
     assert len(ctrl.tasks) == 3
@@ -144,7 +147,7 @@ def test_bad_period_and_reference_foot_raise(robot):
 
 
 def test_measured_q_of_wrong_shape_or_nan_first_raises(robot):
-    ctrl = paper_stack(robot, zmp="off")
+    ctrl = default_stack(robot, zmp="off")
     q = robot.posture()
     with pytest.raises(InvalidConfiguration, match=r"\(28,\)"):
         ctrl.step(0.0, q[:-1])
@@ -162,7 +165,7 @@ def test_measured_q_of_wrong_shape_or_nan_first_raises(robot):
 
 
 def test_forces_missing_a_foot_or_misshapen_raise_sensor_error(robot):
-    ctrl = paper_stack(robot)
+    ctrl = default_stack(robot)
     q = robot.posture()
     f = np.full(4, 10.0)
     with pytest.raises(SensorError, match="right"):
@@ -182,7 +185,7 @@ def test_unknown_frame_raises_at_first_tick_and_at_add_while_running(robot):
     with pytest.raises(FrameNotFound, match="left_hand") as info:
         ctrl.step(0.0, q)
     assert info.value.name == "left_hand" and "l_hand" in info.value.available
-    running = paper_stack(robot, zmp="off", literal=True)
+    running = paper_stack(robot, zmp="off")
     running.step(0.0, q)
     with pytest.raises(FrameNotFound):
         running.add_task(FrameTask("nohand", "position"))
@@ -192,7 +195,7 @@ def test_unknown_frame_raises_at_first_tick_and_at_add_while_running(robot):
 
 
 def test_unknown_task_name_lists_the_stack(robot):
-    ctrl = paper_stack(robot, zmp="off", literal=True)
+    ctrl = paper_stack(robot, zmp="off")
     with pytest.raises(TaskDefinitionError, match="feet, com, joint_limits"):
         ctrl.remove_task("hand")
     with pytest.raises(TaskDefinitionError, match="feet, com, joint_limits"):
@@ -236,7 +239,7 @@ def test_lower_tasks_do_not_disturb_the_feet(robot, seed):
 def test_controller_dq_meets_the_feet_step_exactly(robot, seed):
     q = offset_posture(robot, 200 + seed, spread=0.05)
     R0, p0, c0 = stance_references(robot)
-    ctrl = paper_stack(robot, zmp="off", beta=0.01, literal=True)
+    ctrl = paper_stack(robot, zmp="off", beta=0.01)
     ctrl.task("feet").set_reference(p0, R0)
     ctrl.task("com").set_target(c0)
     ctrl.reset(q)
@@ -322,7 +325,7 @@ def test_conflict_the_higher_hand_task_wins_and_the_com_keeps_a_residual(robot):
 @pytest.mark.parametrize("reference_foot", ["left", "right"])
 def test_converges_from_an_offset_posture(robot, reference_foot):
     R0, p0, c0 = stance_references(robot, reference_foot)
-    ctrl = paper_stack(robot, zmp="off", reference_foot=reference_foot, literal=True)
+    ctrl = paper_stack(robot, zmp="off", reference_foot=reference_foot)
     feet, com = ctrl.task("feet"), ctrl.task("com")
     feet.set_reference(p0, R0)
     com.set_target(c0)
@@ -397,7 +400,7 @@ def test_squat_joint_trajectory_becomes_periodic(robot):
 
 # ----- singularity -----------------------------------------------------------------------
 def test_com_driven_above_its_reach_stays_bounded(robot):
-    ctrl = paper_stack(robot, zmp="off", literal=True)
+    ctrl = paper_stack(robot, zmp="off")
     q = robot.posture()
     ctrl.reset(q)
     com, feet = ctrl.task("com"), ctrl.task("feet")
@@ -423,7 +426,7 @@ def test_com_driven_above_its_reach_stays_bounded(robot):
 
 
 def test_a_large_com_step_does_not_break_the_feet(robot):
-    ctrl = paper_stack(robot, zmp="off", literal=True)
+    ctrl = paper_stack(robot, zmp="off")
     q = robot.posture()
     ctrl.reset(q)
     com = ctrl.task("com")
@@ -477,7 +480,7 @@ def test_default_stack_holds_the_waist_on_its_stop_without_a_range_lock(robot, b
     w = robot.joint_index("waist_pitch")
     q[w] = robot.lower[w] - below
     with kernels.disabled() if jit is False else contextlib.nullcontext():
-        ctrl = paper_stack(robot, zmp="off")
+        ctrl = default_stack(robot, zmp="off")
     assert ctrl.jit == kernels.resolve(jit)
     ctrl.reset(q)
     com = ctrl.task("com")
@@ -492,7 +495,7 @@ def test_default_stack_holds_the_waist_on_its_stop_without_a_range_lock(robot, b
 
 def test_command_is_built_from_the_measured_posture(robot):
     """q_ref = q_measured + Δq (not the previous q_ref + Δq) on joints no limit clipped."""
-    ctrl = paper_stack(robot, zmp="off", literal=True)
+    ctrl = paper_stack(robot, zmp="off")
     q = robot.posture()
     q_ref = ctrl.step(0.0, q).copy()
     rng = np.random.default_rng(7)
@@ -506,7 +509,7 @@ def test_command_is_built_from_the_measured_posture(robot):
 
 
 def test_nan_encoder_holds_the_command_and_reports_a_fault(robot):
-    ctrl = paper_stack(robot, zmp="off")
+    ctrl = default_stack(robot, zmp="off")
     _, _, c0 = stance_references(robot)
     ctrl.task("com").set_target(c0 + np.array([0.02, 0.0, 0.0]))
     q = robot.posture()
@@ -527,7 +530,7 @@ def test_nan_encoder_holds_the_command_and_reports_a_fault(robot):
 
 
 def test_faulty_force_readings_never_give_nan(robot):
-    ctrl = paper_stack(robot, literal=True)  # damping regulator
+    ctrl = paper_stack(robot)  # damping regulator
     q = robot.posture()
     forces = front_forces()
     forces["left"] = forces["left"].copy()
@@ -552,8 +555,7 @@ def test_zmp_integral_moves_the_com_back_under_a_forward_zmp(robot):
     kv = 0: on a kinematic loop (perfect servos) the CoM velocity damping is unstable, see
     ``test_velocity_damping_needs_a_lagging_plant``.
     """
-    ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": 0.0, "ki": 5.0, "ell_max": 0.01},
-                       literal=True)
+    ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": 0.0, "ki": 5.0, "ell_max": 0.01})
     q = robot.posture()
     ctrl.reset(q)
     com = ctrl.task("com")
@@ -573,7 +575,7 @@ def test_velocity_damping_needs_a_lagging_plant(robot):
     stable; the default kv = 0.35 s on x (≈ 21) is not: it needs the servo and body lag of a
     real robot or a dynamic simulation (docs/balance.md)."""
     def run(kv):
-        ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": kv}, literal=True)
+        ctrl = paper_stack(robot, zmp="damping", zmp_gains={"kv": kv})
         q = robot.posture()
         ctrl.reset(q)
         ctrl.task("com").set_target(ctrl.task("com").desired + np.array([0.002, 0.0, 0.0]))
@@ -589,7 +591,7 @@ def test_velocity_damping_needs_a_lagging_plant(robot):
 
 # ----- stack changes while running -------------------------------------------------------
 def _standing_with_change(robot, change, blend, ticks=600, t_change=100):
-    ctrl = paper_stack(robot, zmp="off", literal=True)
+    ctrl = paper_stack(robot, zmp="off")
     q = robot.posture()
     ctrl.reset(q)
     hand = FrameTask(HAND, "position", name="hand")
@@ -673,7 +675,7 @@ def test_remove_task_blends_out_smoothly(robot):
 
 
 def test_stack_change_before_start_needs_no_blend(robot):
-    ctrl = paper_stack(robot, zmp="off", literal=True)
+    ctrl = paper_stack(robot, zmp="off")
     ctrl.add_task(FrameTask(HAND, "position", name="hand"), blend_time=0.2)
     ctrl.step(0.0, robot.posture())
     assert not ctrl.info.blending
@@ -682,7 +684,7 @@ def test_stack_change_before_start_needs_no_blend(robot):
 
 # ----- diagnostics -----------------------------------------------------------------------
 def test_info_and_status(robot):
-    ctrl = paper_stack(robot, zmp="off", literal=True)
+    ctrl = paper_stack(robot, zmp="off")
     ctrl.step(0.25, robot.posture())
     info = ctrl.info
     assert info.t == 0.25 and info.dq.shape == (robot.n,)
@@ -750,10 +752,10 @@ def test_reset_with_the_held_command_starts_from_it_and_fades_the_offset(robot):
     q = np.clip(q, robot.lower, robot.upper)
     # (align_to_support=None: the CoM target then stays put, so with q held fixed the
     # controller's own command is constant and the fade shows alone)
-    free = paper_stack(robot, zmp="off", align_to_support=None)
+    free = default_stack(robot, StackConfig(align_to_support=None), zmp="off")
     free.reset(q)
     own = np.array([free.step(k * DT, q).copy() for k in range(1300)])
-    faded = paper_stack(robot, zmp="off", align_to_support=None)
+    faded = default_stack(robot, StackConfig(align_to_support=None), zmp="off")
     faded.reset(q, q_command=held, start_blend=1.0)
     cmds = np.array([faded.step(k * DT, q).copy() for k in range(1300)])
     np.testing.assert_allclose(cmds[0], held, atol=1e-12)
@@ -771,8 +773,32 @@ def test_reset_with_the_held_command_starts_from_it_and_fades_the_offset(robot):
 
 
 def test_reset_with_the_held_command_rejects_bad_input(robot):
-    ctrl = paper_stack(robot, zmp="off")
+    ctrl = default_stack(robot, zmp="off")
     with pytest.raises(InvalidConfiguration):
         ctrl.reset(robot.posture(), q_command=robot.posture()[:3])
     with pytest.raises(InvalidConfiguration, match="start_blend"):
         ctrl.reset(robot.posture(), q_command=robot.posture(), start_blend=-1.0)
+
+
+def test_paper_stack_is_the_default_stack_without_its_additions(robot):
+    paper = paper_stack(robot, zmp="off")
+    assert [t.name for t in paper.tasks] == ["feet", "com", "joint_limits"]
+    assert paper.sag_compensation is None and paper.task("com").lead == 0.0
+    assert paper.task("com").align_to_support is None
+    default = default_stack(robot, zmp="off")
+    assert default.sag_compensation is not None and default.task("com").lead == 0.04
+    assert paper.solver.damping > default.solver.damping
+
+
+def test_build_stack_takes_config_fields_and_keywords_and_names_unknown_ones(robot):
+    from dataclasses import asdict
+
+    ctrl = build_stack(robot, {"posture": False, "beta": 0.01}, zmp="off")
+    assert [t.name for t in ctrl.tasks] == ["feet", "com", "joint_limits"]
+    assert ctrl.task("joint_limits").beta == 0.01
+    paper = build_stack(robot, asdict(StackConfig.paper()), zmp="off")
+    assert paper.sag_compensation is None and paper.task("com").lead == 0.0
+    with pytest.raises(InvalidConfiguration, match="literal"):
+        build_stack(robot, {"literal": True})
+    with pytest.raises(InvalidConfiguration, match="sag_compensation"):
+        StackConfig(sag_compensation="guess")

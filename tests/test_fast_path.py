@@ -19,7 +19,7 @@ import pinocchio as pin
 import pytest
 
 from wbc import kernels
-from wbc.controller import SquatReference, paper_stack
+from wbc.controller import SquatReference, default_stack, paper_stack
 from wbc.controller.zmp_regulation import DelayRobustDamping
 from wbc.exceptions import FrameNotFound, InvalidReference
 from wbc.model import Kinematics
@@ -56,7 +56,7 @@ def recording(robot):
     sim = MujocoRobot(robot)
     sim.reset()
     sim.settle(0.5)
-    ctrl = paper_stack(robot, zmp="damping", dt=sim.dt, literal=True)
+    ctrl = paper_stack(robot, zmp="damping", dt=sim.dt)
     state = sim.read()
     t0 = sim.time
     ctrl.reset(state.q)
@@ -81,7 +81,7 @@ def _replay(robot, frames, literal: bool, jit: bool, change_at: int | None = Non
     [rad]: reset with a held command that far from the first posture, faded out in 0.3 s)."""
 
     def build():
-        return paper_stack(robot, zmp="damping", literal=literal)
+        return (paper_stack if literal else default_stack)(robot, zmp="damping")
 
     def go(ctrl):
         out = np.empty((len(frames), robot.n))
@@ -147,7 +147,7 @@ def test_raising_reference_leaves_the_feet_error_current(robot, literal):
     results = []
     for jit in (True, False):
         with kernels.disabled() if not jit else _nothing():
-            ctrl = paper_stack(robot, zmp="damping", literal=literal)
+            ctrl = (paper_stack if literal else default_stack)(robot, zmp="damping")
             q = robot.posture()
             ctrl.reset(q)
             ctrl.step(0.0, q)
@@ -282,9 +282,9 @@ def test_filter_and_regulator_compiled_match_numpy():
 
 def test_limits_kernel_matches_numpy(robot):
     rng = np.random.default_rng(6)
-    fast = paper_stack(robot, zmp="off", literal=True)
+    fast = paper_stack(robot, zmp="off")
     with kernels.disabled():
-        ref = paper_stack(robot, zmp="off", literal=True)
+        ref = paper_stack(robot, zmp="off")
     q0 = robot.posture()
     for c in (fast, ref):
         c.reset(q0)
@@ -316,9 +316,9 @@ def test_range_check_kernel_matches_the_loop(robot, levels_used):
     against the NumPy path, near the joint limits, where one to several joints are held, over
     0 to 4 task levels and the identity level."""
     rng = np.random.default_rng(7)
-    fast = paper_stack(robot, zmp="off", literal=True)
+    fast = paper_stack(robot, zmp="off")
     with kernels.disabled():
-        ref = paper_stack(robot, zmp="off", literal=True)
+        ref = paper_stack(robot, zmp="off")
     kin = Kinematics(robot)
     held_counts = set()
     span = robot.upper - robot.lower
@@ -423,9 +423,9 @@ def test_range_check_sets_a_rounding_overshoot_onto_the_limit(robot, overshoot):
     changes how the damped CoM level is solved: 1e-3 rad here). A real overshoot is still held
     by the lock level. The fused kernel, the Python loop and the NumPy path agree; the range
     holds."""
-    fast = paper_stack(robot, zmp="off", literal=True)
+    fast = paper_stack(robot, zmp="off")
     with kernels.disabled():
-        ref = paper_stack(robot, zmp="off", literal=True)
+        ref = paper_stack(robot, zmp="off")
     q = robot.posture()
     w = robot.joint_index("waist_pitch")
     q[w] = robot.lower[w] + 0.003
@@ -503,7 +503,7 @@ def test_unknown_frame_raises_alike_on_both_paths(robot):
     results = []
     for jit in (True, False):
         with kernels.disabled() if not jit else _nothing():
-            ctrl = paper_stack(robot, zmp="off")
+            ctrl = default_stack(robot, zmp="off")
             q = robot.posture()
             ctrl.reset(q)
             ctrl.task("pelvis").frame = "no_such_frame"

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from wbc.cli import build_parser
-from wbc.controller import paper_stack
+from wbc.controller import default_stack
 from wbc.controller.safety import SafetySupervisor
 from wbc.exceptions import WbcError
 from wbc.interface import RobotState
@@ -55,7 +55,7 @@ JUNK = st.one_of(
 @pytest.fixture(scope="module")
 def started(robot):
     """A controller started at the stance, and the stance."""
-    ctrl = paper_stack(robot)
+    ctrl = default_stack(robot)
     q0 = robot.posture()
     ctrl.reset(q0)
     return ctrl, q0
@@ -98,7 +98,7 @@ def test_step_with_junk_raises_our_errors_or_answers(robot, started, q, forces):
 @given(q=wild_arrays(28), fl=wild_arrays(4), fr=wild_arrays(4), gyro=wild_arrays(3),
        accel=wild_arrays(3))
 def test_supervisor_with_any_readings_gives_finite_in_limit_commands(robot, q, fl, fr, gyro, accel):
-    sup = SafetySupervisor(paper_stack(robot))
+    sup = SafetySupervisor(default_stack(robot))
     q0 = robot.posture()
     sup.reset(RobotState(0.0, q0, np.zeros(28), {"left": np.full(4, 10.8), "right": np.full(4, 10.8)},
                          np.zeros(3), np.array([0.0, 0.0, 9.81])), t=0.0)

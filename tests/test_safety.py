@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from wbc import kernels
-from wbc.controller import SquatReference, paper_stack
+from wbc.controller import SquatReference, default_stack
 from wbc.controller.safety import (
     FallDetector,
     RegulatorGate,
@@ -109,7 +109,7 @@ def test_regulator_gate_fades_out_and_back():
 
 
 def test_supervisor_without_checks_gives_the_raw_readings(robot):
-    ctrl = paper_stack(robot)
+    ctrl = default_stack(robot)
     sup = SafetySupervisor(ctrl, checks=False)
     q0 = robot.posture()
     forces = {"left": np.full(4, 10.8), "right": np.full(4, 10.8)}
@@ -165,7 +165,7 @@ def test_a_squat_beyond_reach_saturates_reports_its_residual_and_does_not_diverg
 
 
 def test_a_late_tick_is_integrated_over_the_real_elapsed_time(robot):
-    ctrl = paper_stack(robot)
+    ctrl = default_stack(robot)
     q0 = robot.posture()
     ctrl.reset(q0, t=0.0)
     ctrl.step(0.001, q0)
@@ -202,7 +202,7 @@ def test_compiled_encoder_checks_match_numpy_bit_for_bit(robot):
     """Noise (filtering switched on), a spike, a NaN and a genuine jump through both paths:
     the same joint vectors out and the same fault events."""
     rng = np.random.default_rng(5)
-    checks = [SafetySupervisor(paper_stack(robot), encoder={"jit": jit}).encoders
+    checks = [SafetySupervisor(default_stack(robot), encoder={"jit": jit}).encoders
               for jit in (True, False)]
     q0 = robot.posture()
     for enc in checks:
@@ -229,7 +229,7 @@ def test_compiled_encoder_checks_match_numpy_bit_for_bit(robot):
 def test_encoder_noise_fades_the_regulator_out_and_low_passes_the_readings(robot, zmp):
     """Under encoder noise (2 mrad) every ZMP regulator is faded out (its damping or derivative
     would differentiate the noise) and the readings are low-passed (docs/robustness.md)."""
-    sup = SafetySupervisor(paper_stack(robot, zmp=zmp))
+    sup = SafetySupervisor(default_stack(robot, zmp=zmp))
     rng = np.random.default_rng(2)
     q0 = robot.posture()
     forces = {"left": np.full(4, 10.8), "right": np.full(4, 10.8)}
@@ -249,7 +249,7 @@ def _delayed_run(robot, lag: int, nominal: int, ticks: int = 600) -> SafetySuper
     """A supervised kinematic loop whose servos hold the command sent ``lag`` ticks ago (its
     encoders read that command exactly: the noise check, which reads the loop's steps as
     noise, is set out of the way)."""
-    ctrl = paper_stack(robot)
+    ctrl = default_stack(robot)
     sup = SafetySupervisor(ctrl, nominal_delay=nominal, encoder={"noise_threshold": 1.0})
     q = robot.posture()
     forces = {"left": np.full(4, 10.8), "right": np.full(4, 10.8)}
@@ -284,4 +284,4 @@ def test_the_nominal_delay_is_expected_and_a_delay_within_the_margin_keeps_the_r
 def test_nominal_delay_must_be_a_tick_count(robot):
     for bad in (-1, 1.5, "2"):
         with pytest.raises(SafetyConfigError, match="nominal_delay"):
-            SafetySupervisor(paper_stack(robot), nominal_delay=bad)
+            SafetySupervisor(default_stack(robot), nominal_delay=bad)

@@ -1,7 +1,7 @@
 """``wbc bench``: what one control tick costs, and how fast the closed loop runs.
 
-The tick timed is the HOAP-3 controller of the paper (``paper_stack(robot, zmp="damping",
-literal=True)``: feet relative pose ≻ CoM with the CoM-velocity-damping ZMP regulator ≻
+The tick timed is the HOAP-3 controller of the paper (``paper_stack(robot, zmp="damping")``:
+feet relative pose ≻ CoM with the CoM-velocity-damping ZMP regulator ≻
 joint-limit avoidance), fed the foot forces, on a *kinematic loop* (the command of one tick is
 the measured posture of the next) following the squat reference (3 cm at 0.25 Hz) after a
 warm-up. Each tick is timed as a whole (``perf_counter_ns`` around ``step``) and by stage
@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from wbc import kernels
-from wbc.controller import STAGES, SquatReference, WholeBodyController, paper_stack
+from wbc.controller import STAGES, SquatReference, WholeBodyController, default_stack, paper_stack
 from wbc.model import load_robot
 from wbc.model.robot import RobotModel
 from wbc.solver import solve_recursive
@@ -63,7 +63,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-baseline", action="store_true",
                         help="time only our tick (no NumPy and reference-solver baselines)")
     parser.add_argument("--no-default-stack", action="store_true",
-                        help="do not also time the default paper_stack (posture tasks, sag "
+                        help="do not also time default_stack (posture tasks, sag "
                         "compensation)")
     parser.add_argument("--sim-seconds", type=float, default=5.0,
                         help="simulated seconds of each closed-loop run (0: skip)")
@@ -97,15 +97,15 @@ class _ReferenceSolver:
 
 def make_controller(robot: RobotModel, stack: str = "three", variant: str = "ours"
                     ) -> WholeBodyController:
-    """The controller timed: ``stack`` "three" (the paper's) or "default" (``paper_stack``'s
-    defaults); ``variant`` "ours", "numpy" (``jit=False``) or "reference" (also
+    """The controller timed: ``stack`` "three" (``paper_stack``) or "default"
+    (``default_stack``); ``variant`` "ours", "numpy" (``jit=False``) or "reference" (also
     ``solve_recursive``)."""
-    literal = stack == "three"
+    build = paper_stack if stack == "three" else default_stack
     if variant == "ours":
-        ctrl = paper_stack(robot, zmp="damping", literal=literal)
+        ctrl = build(robot, zmp="damping")
     else:
         with kernels.disabled():  # every part built here takes the NumPy path
-            ctrl = paper_stack(robot, zmp="damping", literal=literal)
+            ctrl = build(robot, zmp="damping")
         if variant == "reference":
             s = ctrl.solver
             ctrl.solver = _ReferenceSolver(robot.n, s.damping, s.threshold, s.rank_tol)
@@ -220,7 +220,7 @@ def closed_loop(robot: RobotModel, kind: str, seconds: float, stack: str = "thre
     sim = MujocoRobot(robot)
     sim.reset()
     sim.settle(1.0)
-    ctrl = paper_stack(robot, zmp="damping", dt=sim.dt, literal=stack == "three")
+    ctrl = (paper_stack if stack == "three" else default_stack)(robot, zmp="damping", dt=sim.dt)
     state = sim.read()
     t0 = sim.time
     ctrl.reset(state.q)
@@ -316,7 +316,7 @@ def run(args: argparse.Namespace) -> int:
     ours = ticks["ours"]
     result: dict[str, Any] = {
         "robot": "hoap3",
-        "stack": "feet > CoM + ZMP (damping) > joint limits (paper_stack literal=True)",
+        "stack": "feet > CoM + ZMP (damping) > joint limits (paper_stack)",
         "reference_motion": "squat 3 cm at 0.25 Hz, kinematic loop, foot forces passed in",
         "ticks": ours["ticks"],
         "warmup_ticks": args.warmup,
@@ -390,7 +390,7 @@ def format_report(r: dict[str, Any]) -> str:
     if "default_stack" in r:
         d = r["default_stack"]
         s = d["tick_us"]
-        lines += ["", f"  default paper_stack ({d['tasks']} tasks, posture, sag compensation): "
+        lines += ["", f"  default_stack ({d['tasks']} tasks, posture, sag compensation): "
                   f"median {s['median']:.1f} us, p99 {s['p99']:.1f} us; stages "
                   + ", ".join(f"{k} {v:.1f}" for k, v in d["stages_us_median"].items())]
     if r["closed_loop"]:

@@ -198,7 +198,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     """Run a scenario in MuJoCo's interactive viewer (needs a display)."""
     import time
 
-    from wbc.controller import SquatReference, paper_stack
+    from wbc.controller import SquatReference, default_stack
     from wbc.model import load_robot
     from wbc.scenarios.progress import announce_compile
     from wbc.sim.mujoco_backend import MujocoRobot, check_display, launch_viewer
@@ -213,7 +213,7 @@ def cmd_view(args: argparse.Namespace) -> int:
                       force_noise_std=scenario.force_noise, encoder_noise_std=scenario.encoder_noise)
     sim.reset()
     sim.settle(scenario.settle)
-    ctrl = paper_stack(robot, zmp=scenario.zmp, dt=sim.dt)
+    ctrl = default_stack(robot, zmp=scenario.zmp, dt=sim.dt)
     t0 = sim.time
     ctrl.reset(sim.read().q, q_command=sim.q_ref)
     if scenario.kind == "squat":

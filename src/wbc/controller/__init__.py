@@ -2,7 +2,7 @@
 
 from wbc.controller.controller import STAGES, TickInfo, WholeBodyController
 from wbc.controller.references import ConstantReference, SquatReference
-from wbc.controller.stack import paper_stack
+from wbc.controller.stack import StackConfig, build_stack, default_stack, paper_stack
 from wbc.controller.zmp_regulation import (
     REGULATORS,
     DelayRobustDamping,
@@ -18,9 +18,12 @@ __all__ = [
     "DelayRobustDamping",
     "PaperPD",
     "SquatReference",
+    "StackConfig",
     "TickInfo",
     "WholeBodyController",
     "ZmpRegulator",
+    "build_stack",
+    "default_stack",
     "make_regulator",
     "paper_stack",
 ]

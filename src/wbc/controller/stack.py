@@ -1,21 +1,30 @@
-"""The paper's three-task controller, ready to use."""
+"""Ready-made stacks: the paper's three tasks (`paper_stack`) and the default one
+(`default_stack`: the paper's, plus what `StackConfig` names)."""
 
 from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
 
 from wbc.controller.controller import WholeBodyController
 from wbc.controller.sag import SagCompensation
 from wbc.controller.zmp_regulation import make_regulator
+from wbc.exceptions import InvalidConfiguration
 from wbc.model.robot import RobotModel
 from wbc.solver.pseudoinverse import DEFAULT_DAMPING, DEFAULT_THRESHOLD
 from wbc.solver.recursive import RecursiveSolver
 from wbc.tasks import ComTask, FrameTask, JointLimitTask, PostureTask, RelativeFootPoseTask
+from wbc.tasks.regulator import ZmpRegulator
 
 #: substrings naming the leg joints; every other controlled joint is "upper body"
 LEG_JOINT_KEYS = ("hip", "knee", "ankle")
 
-#: singularity-robust pseudo-inverse of the default stack (see ``paper_stack``)
+#: singularity-robust pseudo-inverse of the default stack (see `StackConfig`)
 SOLVER_DAMPING = 0.005
 SOLVER_THRESHOLD = 0.01
+
+_SAG_MODES = (True, False, None, "model", "measured")
 
 
 def upper_body_joints(robot: RobotModel) -> tuple[str, ...]:
@@ -23,75 +32,137 @@ def upper_body_joints(robot: RobotModel) -> tuple[str, ...]:
     return tuple(j for j in robot.joint_names if not any(k in j for k in LEG_JOINT_KEYS))
 
 
-def paper_stack(
+@dataclass(frozen=True)
+class StackConfig:
+    """What the default stack adds to the paper's three tasks, one field per addition
+    (why each is there: docs/experiments.md; `StackConfig.paper` adds none of them).
+
+    - ``posture``, ``posture_gain``: hold the upper-body joints (``upper_body_joints``) at
+      their posture at ``reset``: the paper's "tasks between 2 and 3". With ``q_ref = q + Δq``
+      a direction no task constrains has no servo stiffness, and the minimum-norm CoM solution
+      leans on the trunk and arms, so a squat drifts and drives the ankles to their stops.
+    - ``pelvis_frame`` (None: none), ``pelvis_gain``: hold that frame's orientation (with
+      ``posture`` only). The CoM then moves with the legs, every joint is determined by the
+      stack and the joint-limit task has no null space left on HOAP-3.
+    - ``sag_compensation``: ``"model"`` (or True) adds the static servo sag to ``q_ref`` with
+      the weight distributed from the kinematics, ``"measured"`` with the sole sensors'
+      normal forces, False/None not at all (``wbc.controller.sag``; needs the robot's
+      ``servo_stiffness``).
+    - ``com_lead`` [s]: the CoM reference velocity is fed forward over ``dt + com_lead`` (the
+      servo lag ``d/k``).
+    - ``align_to_support`` [s] or None: the CoM target's x, y moves onto the support centre
+      over that time (None: stays where captured).
+    - ``solver_damping``, ``solver_threshold``: the pseudo-inverse's λ_max and ε [m/rad]: the
+      CoM height direction at the nearly straight-kneed stance has σ ≈ 0.01-0.02 m/rad, which
+      the solver's generic defaults (0.02/0.04) damp to a fifth of its exact step.
+    """
+
+    posture: bool = True
+    posture_gain: float = 1.0
+    pelvis_frame: str | None = "pelvis"
+    pelvis_gain: float = 1.0
+    sag_compensation: bool | str | None = "model"
+    com_lead: float = 0.04
+    align_to_support: float | None = 0.5
+    solver_damping: float = SOLVER_DAMPING
+    solver_threshold: float = SOLVER_THRESHOLD
+
+    def __post_init__(self) -> None:
+        if self.sag_compensation not in _SAG_MODES:
+            raise InvalidConfiguration(
+                f"sag_compensation must be 'model', 'measured', True or False/None, got "
+                f"{self.sag_compensation!r}")
+
+    @classmethod
+    def paper(cls) -> StackConfig:
+        """None of the additions: the paper's stack as written (three tasks, no sag
+        compensation, a one-tick feedforward, the CoM target where captured, the solver's
+        generic damping)."""
+        return cls(posture=False, sag_compensation=False, com_lead=0.0, align_to_support=None,
+                   solver_damping=DEFAULT_DAMPING, solver_threshold=DEFAULT_THRESHOLD)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """The names of the fields (what a keyword dict may set: ``StackConfig(**kw)``)."""
+        return tuple(f.name for f in fields(cls))
+
+
+def default_stack(
     robot: RobotModel,
+    config: StackConfig | None = None,
     *,
-    zmp: str = "damping",
+    zmp: str | ZmpRegulator = "damping",
     dt: float = 0.001,
     reference_foot: str = "left",
     feet_gain: float = 1.0,
     com_gain: float = 1.0,
     beta: float = 1e-3,
     zmp_gains: dict[str, float] | None = None,
-    sag_compensation: bool | str = "model",
-    posture: bool = True,
-    posture_gain: float = 1.0,
-    pelvis_frame: str | None = "pelvis",
-    pelvis_gain: float = 1.0,
-    com_lead: float = 0.04,
-    align_to_support: float | None = 0.5,
-    solver_damping: float = SOLVER_DAMPING,
-    solver_threshold: float = SOLVER_THRESHOLD,
-    literal: bool = False,
 ) -> WholeBodyController:
-    """Feet relative pose ≻ CoM with ZMP regulation (``zmp`` mode) ≻ [upper-body posture ≻
-    pelvis orientation] ≻ joint-limit avoidance.
+    """Feet relative pose ≻ CoM with ZMP regulation ≻ [upper-body posture ≻ pelvis
+    orientation] ≻ joint-limit avoidance, with the additions of ``config`` (None: the default
+    `StackConfig`).
 
-    The bracketed tasks are the paper's "tasks between 2 and 3" (``posture=False`` leaves the
-    paper's bare three). Why they are there (docs/experiments.md): with ``q_ref = q + Δq`` a
-    direction no task constrains has no servo stiffness at all, and the minimum-norm CoM
-    solution leans on the heavy trunk and the arms, so a squat drifts from cycle to cycle and
-    drives the ankles to their stops. ``posture`` holds the upper-body joints (waist, neck,
-    arms: ``upper_body_joints``) at their posture at ``reset`` with ``posture_gain``, and
-    ``pelvis_frame`` (None: no such task) holds that frame's orientation with ``pelvis_gain``;
-    the CoM then moves with the legs only and every joint is determined by the stack, so the
-    joint-limit task
-    has no null space left on HOAP-3 (it acts again as soon as a task is removed).
-
-    ``sag_compensation``: ``"model"`` (default) adds the static servo sag to ``q_ref`` with
-    the weight distributed from the kinematics, ``"measured"`` with the sole sensors' normal
-    forces, False/None not at all (``wbc.controller.sag``; needs the robot's
-    ``servo_stiffness``). ``com_lead`` [s]: the CoM reference velocity is fed forward over
-    ``dt + com_lead`` (the servo lag ``d/k``). ``align_to_support`` [s]: the CoM target's
-    x, y moves onto the support centre over that time (None: stays where captured).
-    ``solver_damping``/``solver_threshold``: the pseudo-inverse's λ_max and ε [m/rad]: the
-    CoM height direction at the nearly straight-kneed stance has σ ≈ 0.01-0.02 m/rad, which
-    the solver's generic defaults (0.02/0.04) damp to a fifth of its exact step.
-
-    ``literal=True`` is the paper's stack as written: its three tasks only, no sag
-    compensation, a one-tick feedforward, the CoM target where captured and the solver's
-    generic damping (the other keywords of this paragraph are then ignored).
+    ``zmp``: a regulator mode (``"off"``, ``"paper"``, ``"damping"``, with ``zmp_gains``) or a
+    regulator object (`wbc.controller.zmp_regulation.make_regulator`). ``feet_gain``,
+    ``com_gain``: the per-tick gains of tasks 1 and 2; ``beta``: the joint-limit task's.
     """
-    if literal:
-        posture, sag_compensation, com_lead, align_to_support = False, False, 0.0, None
-        solver_damping, solver_threshold = DEFAULT_DAMPING, DEFAULT_THRESHOLD
+    cfg = StackConfig() if config is None else config
     regulator = make_regulator(zmp, dt=dt, **(zmp_gains or {}))
     tasks = [
         RelativeFootPoseTask(gain=feet_gain),
-        ComTask(gain=com_gain, regulator=regulator, lead=com_lead,
-                align_to_support=align_to_support),
+        ComTask(gain=com_gain, regulator=regulator, lead=cfg.com_lead,
+                align_to_support=cfg.align_to_support),
     ]
-    if posture:
-        tasks.append(PostureTask(robot, upper_body_joints(robot), gain=posture_gain,
+    if cfg.posture:
+        tasks.append(PostureTask(robot, upper_body_joints(robot), gain=cfg.posture_gain,
                                  name="upper_body"))
-    if posture and pelvis_frame is not None:
-        tasks.append(FrameTask(pelvis_frame, "orientation", gain=pelvis_gain, name="pelvis"))
+    if cfg.posture and cfg.pelvis_frame is not None:
+        tasks.append(FrameTask(cfg.pelvis_frame, "orientation", gain=cfg.pelvis_gain,
+                               name="pelvis"))
     tasks.append(JointLimitTask(robot, beta=beta))
     sag = None
-    if sag_compensation and robot.servo_stiffness is not None:
-        forces = "model" if sag_compensation is True else str(sag_compensation)
+    if cfg.sag_compensation and robot.servo_stiffness is not None:
+        forces = "model" if cfg.sag_compensation is True else str(cfg.sag_compensation)
         sag = SagCompensation(robot, robot.servo_stiffness, forces=forces)
-    solver = RecursiveSolver(robot.n, damping=solver_damping, threshold=solver_threshold)
+    solver = RecursiveSolver(robot.n, damping=cfg.solver_damping,
+                             threshold=cfg.solver_threshold)
     return WholeBodyController(
         robot, tasks, dt=dt, reference_foot=reference_foot, sag_compensation=sag, solver=solver
     )
+
+
+def paper_stack(
+    robot: RobotModel,
+    *,
+    zmp: str | ZmpRegulator = "damping",
+    dt: float = 0.001,
+    reference_foot: str = "left",
+    feet_gain: float = 1.0,
+    com_gain: float = 1.0,
+    beta: float = 1e-3,
+    zmp_gains: dict[str, float] | None = None,
+) -> WholeBodyController:
+    """The paper's stack as written: feet relative pose ≻ CoM with ZMP regulation ≻
+    joint-limit avoidance (`default_stack` with `StackConfig.paper`; the keywords are its)."""
+    return default_stack(robot, StackConfig.paper(), zmp=zmp, dt=dt,
+                         reference_foot=reference_foot, feet_gain=feet_gain, com_gain=com_gain,
+                         beta=beta, zmp_gains=zmp_gains)
+
+
+def build_stack(robot: RobotModel, options: Mapping[str, Any] | None = None,
+                **keywords: Any) -> WholeBodyController:
+    """`default_stack` from one flat dict of ``options`` (`StackConfig` fields and the other
+    keywords of `default_stack`, e.g. a `wbc.scenarios.Scenario`'s ``controller``), with
+    ``keywords`` (``zmp``, ``dt``, ``zmp_gains``) on top; `InvalidConfiguration` names an
+    unknown option."""
+    merged = {**(options or {}), **keywords}
+    names = StackConfig.field_names()
+    allowed = set(names) | {"zmp", "dt", "reference_foot", "feet_gain", "com_gain", "beta",
+                            "zmp_gains"}
+    unknown = sorted(set(merged) - allowed)
+    if unknown:
+        raise InvalidConfiguration(f"unknown stack option(s) {', '.join(unknown)}; the options: "
+                                   f"{', '.join(sorted(allowed))}")
+    config = StackConfig(**{k: merged.pop(k) for k in names if k in merged})
+    return default_stack(robot, config, **merged)

@@ -12,8 +12,9 @@ from typing import Any
 import numpy as np
 
 from wbc import kernels
-from wbc.controller import SquatReference, paper_stack
+from wbc.controller import SquatReference
 from wbc.controller.safety import SafetySupervisor
+from wbc.controller.stack import build_stack
 from wbc.model import load_robot
 from wbc.scenarios import metrics
 from wbc.scenarios.log import RunLog
@@ -76,8 +77,8 @@ def run_scenario(
     sim.reset()
     sim.settle(scenario.settle)
     dt = sim.dt
-    ctrl = paper_stack(robot, zmp=scenario.zmp, dt=dt, zmp_gains=scenario.zmp_gains or None,
-                       **scenario.controller)
+    ctrl = build_stack(robot, scenario.controller, zmp=scenario.zmp, dt=dt,
+                       zmp_gains=scenario.zmp_gains or None)
     bot = FaultyRobot(sim, scenario.faults, seed=scenario.seed + 1) if scenario.faults else sim
     # the supervisor expects the plant's own command delay (a real robot's driver knows it)
     supervisor = SafetySupervisor(ctrl, checks=checks, nominal_delay=plant_profile.command_delay)

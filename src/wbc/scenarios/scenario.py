@@ -55,8 +55,9 @@ class Scenario:
     kind: ``"stand"`` (constant references, optional push) or ``"squat"`` (CoM height
     ``z0 − A + A cos(2π f t)``). zmp: regulator mode (``off``, ``paper``, ``damping``).
     settle [s]: time the robot rests on the floor before the controller starts.
-    zmp_gains: the regulator's gains (``make_regulator``); controller: further keyword
-    arguments of ``paper_stack`` (e.g. ``{"sag_compensation": False}``) for experiments.
+    zmp_gains: the regulator's gains (``make_regulator``); controller: options of the
+    stack (`wbc.controller.build_stack`: `StackConfig` fields and `default_stack` keywords,
+    e.g. ``{"sag_compensation": False}``; ``asdict(StackConfig.paper())``: the paper's stack).
     faults: `wbc.sim.faults.Fault` to inject. weight_shift [m]: move the CoM reference this far
     along the line from the right sole to the left (+: onto the left foot), in 1 s from
     ``weight_shift_at`` [s] (a smoothstep). plant: ``"default"`` (the robot's plant profile)
