@@ -54,7 +54,7 @@ from _common import (
     zmp_rms,
 )
 
-import wbc.scenarios.runner as runner
+import wbc.scenarios.loop as closed_loop
 from wbc.controller import build_stack
 
 _EXTRA = ("gain", "move", "loop")
@@ -127,7 +127,7 @@ def _stack(robot: Any, options: dict | None = None, **kw: Any) -> Any:
 
 
 def _patch() -> None:
-    runner.build_stack = _stack  # the runner builds its controller with this
+    closed_loop.build_stack = _stack  # the closed-loop builder makes its controller with this
 
 
 def _kw(cand: dict, noise: bool = False) -> dict:

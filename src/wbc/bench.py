@@ -37,13 +37,20 @@ import platform
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 
 from wbc import kernels
-from wbc.controller import STAGES, SquatReference, WholeBodyController, default_stack, paper_stack
+from wbc.controller import (
+    STAGES,
+    SquatReference,
+    StackConfig,
+    WholeBodyController,
+    default_stack,
+    paper_stack,
+)
 from wbc.model import load_robot
 from wbc.model.robot import RobotModel
 from wbc.solver import solve_recursive
@@ -214,19 +221,17 @@ def time_ticks(
 
 def closed_loop(robot: RobotModel, kind: str, seconds: float, stack: str = "three"
                 ) -> dict[str, float | bool]:
-    """Real-time factor of a lean closed loop (controller + MuJoCo, no logging)."""
-    from wbc.sim.mujoco_backend import MujocoRobot
+    """Real-time factor of a lean closed loop (controller + MuJoCo, no logging): the
+    scenario ``kind``'s loop (`wbc.scenarios.loop.build_loop`) on the ideal plant, without
+    the supervisor."""
+    from wbc.scenarios import Scenario
+    from wbc.scenarios.loop import build_loop
 
-    sim = MujocoRobot(robot)
-    sim.reset()
-    sim.settle(1.0)
-    ctrl = (paper_stack if stack == "three" else default_stack)(robot, zmp="damping", dt=sim.dt)
-    state = sim.read()
-    t0 = sim.time
-    ctrl.reset(state.q)
-    if kind == "squat":
-        com = ctrl.task("com")
-        com.reference = SquatReference(com.desired, 0.03, 0.25)
+    options = asdict(StackConfig.paper()) if stack == "three" else {}
+    scenario = Scenario(kind, duration=max(seconds, 1e-3), zmp="damping", robot=robot.name,
+                        plant="ideal", controller=options)
+    loop = build_loop(scenario, supervised=False, hold_command=False, robot=robot)
+    sim, ctrl, t0 = loop.sim, loop.ctrl, loop.t_start
     ticks = round(seconds / sim.dt)
     now = time.perf_counter_ns
     ctrl_ns = 0

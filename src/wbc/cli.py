@@ -73,20 +73,45 @@ def cmd_model(args: argparse.Namespace) -> int:
 
 
 def _scenario_from_args(args: argparse.Namespace):  # -> Scenario
+    from dataclasses import fields
+
     from wbc.scenarios import Push, Scenario
+    from wbc.scenarios.registry import scenario_kind
     from wbc.sim.faults import parse_fault
 
+    kind = scenario_kind(args.scenario)
+    own = {f.name: f for f in fields(kind.Params)}
+    for name, (_, owners) in _kind_options().items():
+        if name not in own and getattr(args, name, None) is not None:
+            raise UserError(f"--{name.replace('_', '-')} is a parameter of the "
+                            f"{' and '.join(owners)} scenario, not of {kind.name}")
+    values = {name: f.default if getattr(args, name) is None else getattr(args, name)
+              for name, f in own.items()}
     zmp = "off" if args.no_zmp else args.zmp
     push = Push(args.push_force, args.push_direction, args.push_at, args.push_duration)
     faults = [parse_fault(text) for text in (getattr(args, "fault", None) or [])]
     return Scenario(
-        kind=args.scenario, duration=args.duration, zmp=zmp, push=push,
-        zmp_gains=_zmp_gains(getattr(args, "zmp_gain", None) or []),
-        amplitude=args.amplitude, frequency=args.frequency, robot=args.robot,
+        kind=kind.name, duration=args.duration, zmp=zmp, push=push,
+        zmp_gains=_zmp_gains(getattr(args, "zmp_gain", None) or []), robot=args.robot,
         force_noise=args.force_noise, encoder_noise=args.encoder_noise, seed=args.seed,
         faults=faults, weight_shift=args.weight_shift, weight_shift_at=args.weight_shift_at,
         plant=args.plant, command_delay=args.command_delay, model_error=args.model_error,
+        **kind.scenario_fields(kind.Params(**values)),
     ).validate()
+
+
+def _kind_options() -> dict[str, tuple[Any, list[str]]]:
+    """Each scenario parameter (`ScenarioKind.Params`) by name: its field and the scenarios
+    that have it (one CLI option each)."""
+    from dataclasses import fields
+
+    from wbc.scenarios.registry import KINDS
+
+    options: dict[str, tuple[Any, list[str]]] = {}
+    for kind in KINDS.values():
+        for f in fields(kind.Params):
+            options.setdefault(f.name, (f, []))[1].append(kind.name)
+    return options
 
 
 def _zmp_gains(items: list[str]) -> dict[str, float | tuple[float, ...]]:
@@ -195,40 +220,24 @@ def cmd_soak(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    """Run a scenario in MuJoCo's interactive viewer (needs a display)."""
+    """Run a scenario in MuJoCo's interactive viewer (needs a display): the closed loop of
+    ``wbc run`` (same plant, stack, supervisor, references and events), without the log."""
     import time
 
-    from wbc.controller import SquatReference, default_stack
-    from wbc.model import load_robot
+    from wbc.scenarios.loop import build_loop
     from wbc.scenarios.progress import announce_compile
-    from wbc.sim.mujoco_backend import MujocoRobot, check_display, launch_viewer
+    from wbc.sim.mujoco_backend import check_display, launch_viewer
 
     scenario = _scenario_from_args(args)
-    if scenario.faults:
-        raise UserError("--fault works with wbc run only")
     check_display()
     announce_compile()
-    robot = load_robot(scenario.robot)
-    sim = MujocoRobot(robot, plant=scenario.plant_profile(robot), seed=scenario.seed,
-                      force_noise_std=scenario.force_noise, encoder_noise_std=scenario.encoder_noise)
-    sim.reset()
-    sim.settle(scenario.settle)
-    ctrl = default_stack(robot, zmp=scenario.zmp, dt=sim.dt)
-    t0 = sim.time
-    ctrl.reset(sim.read().q, q_command=sim.q_ref)
-    if scenario.kind == "squat":
-        com = ctrl.task("com")
-        com.reference = SquatReference(com.desired, scenario.amplitude, scenario.frequency)
-    if scenario.push.force > 0:
-        sim.push(scenario.push.vector(), start=t0 + scenario.push.at, duration=scenario.push.duration)
-    with launch_viewer(sim) as viewer:
+    loop = build_loop(scenario)
+    with launch_viewer(loop.sim) as viewer:
         wall0 = time.perf_counter()
-        while viewer.is_running() and sim.time - t0 < scenario.duration:
-            state = sim.read()
-            sim.command(ctrl.step(sim.time - t0, state.q, state.forces))
-            sim.step()
+        while viewer.is_running() and loop.t < scenario.duration - 0.5 * loop.sim.dt:
+            loop.tick()
             viewer.sync()
-            lag = (sim.time - t0) - (time.perf_counter() - wall0)
+            lag = loop.t - (time.perf_counter() - wall0)
             if lag > 0:
                 time.sleep(lag)
     return 0
@@ -394,12 +403,15 @@ def _soak_parser(sub) -> None:
 
 def _scenario_arguments(p: argparse.ArgumentParser) -> None:
     from wbc.controller.zmp_regulation import REGULATORS
-    from wbc.scenarios import SCENARIOS
+    from wbc.scenarios.registry import KINDS
 
-    p.add_argument("scenario", choices=SCENARIOS, help="stand (optionally pushed) or squat")
+    kinds = list(KINDS.values())
+    p.add_argument("scenario", choices=tuple(KINDS),
+                   help=", ".join(k.description for k in kinds[:-1]) + f" or {kinds[-1].description}")
     p.add_argument("--robot", default="hoap3", help="built-in robot name or robot config YAML")
+    durations = ", ".join(f"{k.default_duration:g} for {k.name}" for k in kinds)
     p.add_argument("--duration", type=float, default=None,
-                   help="simulated time [s] (default: 8 for stand, 20 for squat)")
+                   help=f"simulated time [s] (default: {durations})")
     p.add_argument("--zmp", choices=REGULATORS, default="damping",
                    help="ZMP regulator: off, paper (the PD of eq. 13), damping")
     p.add_argument("--no-zmp", action="store_true", help="same as --zmp off")
@@ -411,9 +423,10 @@ def _scenario_arguments(p: argparse.ArgumentParser) -> None:
                    help="push direction [deg], 0 = forward, 90 = to the left")
     p.add_argument("--push-at", type=float, default=2.0, help="push start [s]")
     p.add_argument("--push-duration", type=float, default=0.1, help="push duration [s]")
-    p.add_argument("--amplitude", type=float, default=0.03,
-                   help="squat amplitude A [m]: the CoM travels 2 A down and back (0.03: 6 cm travel)")
-    p.add_argument("--frequency", type=float, default=0.25, help="squat frequency [Hz]")
+    for name, (f, owners) in _kind_options().items():  # each scenario's own parameters
+        p.add_argument(f"--{name.replace('_', '-')}", type=type(f.default), default=None,
+                       help=f"{' and '.join(owners)}: {f.metadata.get('help', name)} "
+                       f"[{f.metadata.get('unit', '')}] (default: {f.default:g})")
     p.add_argument("--force-noise", type=float, default=0.0, help="force-sensor noise std [N]")
     p.add_argument("--encoder-noise", type=float, default=0.0, help="encoder noise std [rad]")
     p.add_argument("--seed", type=int, default=0, help="noise seed")
@@ -448,7 +461,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: --help (0) or a one-line error (2)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     if getattr(args, "duration", 0) is None:
-        args.duration = 20.0 if args.scenario == "squat" else 8.0
+        from wbc.scenarios.registry import scenario_kind
+
+        args.duration = scenario_kind(args.scenario).default_duration
     func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)

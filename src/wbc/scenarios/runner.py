@@ -5,20 +5,18 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from wbc import kernels
-from wbc.controller import SquatReference
 from wbc.controller.safety import SafetySupervisor
-from wbc.controller.stack import build_stack
-from wbc.model import load_robot
 from wbc.scenarios import metrics
 from wbc.scenarios.log import RunLog
+from wbc.scenarios.loop import build_loop
 from wbc.scenarios.progress import Progress
+from wbc.scenarios.registry import scenario_kind
 from wbc.scenarios.scenario import Scenario
 
 #: the weighted ZMP error must stay below this after a push for the robot to have "recovered"
@@ -60,47 +58,21 @@ def run_scenario(
     ``series``: a dict filled with the per-tick arrays (``time``, ``tick_us``, ``zmp_err``) and
     the `RunLog` (``log``), for longer analyses (the soak test).
     """
-    from wbc.sim.faults import FaultyRobot
-    from wbc.sim.mujoco_backend import MujocoRobot, VideoRecorder
+    from wbc.sim.mujoco_backend import VideoRecorder
 
-    scenario.validate()
-    robot = load_robot(scenario.robot)
-    plant_profile = scenario.plant_profile(robot)
-    sim = MujocoRobot(
-        robot,
-        force_noise_std=scenario.force_noise,
-        encoder_noise_std=scenario.encoder_noise,
-        seed=scenario.seed,
-        plant=plant_profile,
-        model_error_seed=scenario.seed,
-    )
-    sim.reset()
-    sim.settle(scenario.settle)
+    loop = build_loop(scenario, checks=checks)
+    robot, sim, bot, ctrl, kind = loop.robot, loop.sim, loop.bot, loop.ctrl, loop.kind
+    supervisor = loop.supervisor
+    plant_profile = loop.plant
     dt = sim.dt
-    ctrl = build_stack(robot, scenario.controller, zmp=scenario.zmp, dt=dt,
-                       zmp_gains=scenario.zmp_gains or None)
-    bot = FaultyRobot(sim, scenario.faults, seed=scenario.seed + 1) if scenario.faults else sim
-    # the supervisor expects the plant's own command delay (a real robot's driver knows it)
-    supervisor = SafetySupervisor(ctrl, checks=checks, nominal_delay=plant_profile.command_delay)
-    state = bot.read()
-    t_start = sim.time
-    supervisor.reset(state, t=0.0, q_command=sim.q_ref)
+    t_start = loop.t_start
     com_task = ctrl.task("com")
     feet_task = ctrl.task("feet")
-    if scenario.kind == "squat":
-        com_task.reference = SquatReference(
-            com_task.desired, scenario.amplitude, scenario.frequency, t0=0.0
-        )
-    if scenario.weight_shift:
-        com_task.reference = _WeightShift(com_task.reference, com_task.desired, ctrl.kin,
-                                          scenario.weight_shift, scenario.weight_shift_at)
-    push = scenario.push
-    if push.force > 0:
-        sim.push(push.vector(), start=t_start + push.at, duration=push.duration)
 
     ticks = round(scenario.duration / dt)
     log_every = max(1, round(1.0 / (scenario.log_rate * dt)))
-    log = RunLog(_columns(robot.joint_names), ticks // log_every + 1)
+    log = RunLog(_columns(robot.joint_names) + list(kind.log_columns), ticks // log_every + 1)
+    kind_columns = bool(kind.log_columns)
     ix = log.index
     n = robot.n
     lower, upper = robot.lower, robot.upper
@@ -220,6 +192,8 @@ def run_scenario(
             row[c_outside] = fall.com_outside
             row[c_safe] = float(supervisor.in_safe_state)
             row[c_overrun] = float(supervisor.last_tick_s > supervisor.watchdog.budget)
+            if kind_columns:
+                kind.log_row(loop, row, ix)
         k += 1
         done = k
         if k == _WARMUP_TICKS:  # the first ticks compile the kernels (numba caches them)
@@ -257,33 +231,6 @@ def run_scenario(
     if out is not None:
         write_outputs(out, log, summary, figures=figures)
     return summary
-
-
-class _WeightShift:
-    """A CoM reference moved by ``shift`` [m] along the right-to-left sole line, in 1 s from
-    ``at`` [s] (smoothstep), on top of ``base`` (another reference, or the fixed ``desired``)."""
-
-    def __init__(self, base: Any, desired: np.ndarray, kin: Any, shift: float, at: float):
-        self.base = base
-        self.desired = np.array(desired, dtype=float)
-        d = kin.sole_pose("left")[1] - kin.sole_pose("right")[1]
-        d[2] = 0.0
-        self.direction = d / np.linalg.norm(d)
-        self.shift = float(shift)
-        self.at = float(at)
-        self._pos = np.zeros(3)
-        self._vel = np.zeros(3)
-
-    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        if self.base is not None:
-            pos, vel = self.base(t)
-        else:
-            pos, vel = self.desired, np.zeros(3)
-        s = min(max(t - self.at, 0.0), 1.0)
-        w, dw = s * s * (3.0 - 2.0 * s), (6.0 * s * (1.0 - s) if 0.0 < t - self.at < 1.0 else 0.0)
-        np.add(pos, (self.shift * w) * self.direction, out=self._pos)
-        np.add(vel, (self.shift * dw) * self.direction, out=self._vel)
-        return self._pos, self._vel
 
 
 #: after the supervisor enters its safe state, the run goes on this long [s] and stops
@@ -428,25 +375,9 @@ def _summary(
             zmp_recovery_weighted_s=recovery,
             zmp_err_peak_after_push_m=_max(zmp_err[t >= sc.push.at]),
         )
-    if sc.kind == "squat":
-        period = 1.0 / sc.frequency if sc.frequency > 0 else 0.0
-        summary["periodicity_rad"] = _periodicity(log, period)
-    summary["settings"] = asdict(sc)
+    summary.update(scenario_kind(sc.kind).metrics(sc, log))
+    summary["settings"] = sc.settings()
     return summary
-
-
-def _periodicity(log: RunLog, period: float) -> float | None:
-    """max |q(t) − q(t − T)| over the last period: how periodic the joint motion became."""
-    t = log.col("time")
-    if period <= 0 or t.size < 3 or t[-1] < 2 * period:
-        return None
-    q = log.data[: log.n, 1 : 1 + sum(c.startswith("q_") for c in log.columns)]
-    last = t >= t[-1] - period
-    worst = 0.0
-    for j in range(q.shape[1]):
-        back = np.interp(t[last] - period, t, q[:, j])
-        worst = max(worst, float(np.max(np.abs(q[last, j] - back))))
-    return worst
 
 
 def write_outputs(out: Path, log: RunLog, summary: dict[str, Any], figures: bool = True) -> None:
@@ -457,7 +388,9 @@ def write_outputs(out: Path, log: RunLog, summary: dict[str, Any], figures: bool
     log.write_csv(out / "log.csv")
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json) + "\n")
     if figures:
-        save_figures(log.as_dict(), out, title=_title(summary), fall_time=summary.get("fall_time_s"))
+        data = log.as_dict()
+        save_figures(data, out, title=_title(summary), fall_time=summary.get("fall_time_s"))
+        scenario_kind(summary["scenario"]).figures(data, out)
 
 
 def _json(value: Any) -> Any:

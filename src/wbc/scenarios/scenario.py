@@ -1,17 +1,22 @@
-"""Scenario descriptions: what to simulate, as small dataclasses in a registry."""
+"""What to simulate: the settings of one run (`Scenario`), whatever the scenario; each
+scenario's own parameters, references, metrics and figures are in its module
+(`wbc.scenarios.registry`)."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
-import numpy as np
-
 from wbc.controller.zmp_regulation import REGULATORS
-from wbc.exceptions import FaultSpecError, WbcError
+from wbc.exceptions import FaultSpecError
+from wbc.scenarios.events import Push
+from wbc.scenarios.kind import ScenarioError, check_range
+from wbc.scenarios.registry import SCENARIOS, scenario_kind
 from wbc.sim.faults import Fault
 from wbc.sim.plant import PLANT_NAMES, PlantError, PlantProfile
+
+__all__ = ["DEFAULT_PLANT", "SCENARIOS", "Push", "Scenario", "ScenarioError"]
 
 DEFAULT_PLANT = "default"
 """The plant a `Scenario` simulates unless told otherwise: ``"ideal"`` (the old plant: no
@@ -20,40 +25,14 @@ delay, exact sensors and model) or ``"default"`` (the robot configuration's ``pl
 delayed plant."""
 
 
-class ScenarioError(WbcError):
-    """A scenario is asked for with out-of-range or inconsistent settings."""
-
-
-@dataclass
-class Push:
-    """A horizontal force at the torso CoM.
-
-    force [N] ≥ 0; direction [deg]: 0 = forward, 90 = to the robot's left; at [s] after the
-    scenario's start; duration [s] > 0.
-    """
-
-    force: float = 0.0
-    direction: float = 0.0
-    at: float = 2.0
-    duration: float = 0.1
-
-    def vector(self) -> np.ndarray:
-        """World-frame force [N] (the robot faces +x)."""
-        a = math.radians(self.direction)
-        return np.array([self.force * math.cos(a), self.force * math.sin(a), 0.0])
-
-    @property
-    def impulse(self) -> float:
-        """Impulse [N s]."""
-        return self.force * self.duration
-
-
 @dataclass
 class Scenario:
     """One closed-loop run of the controller on the simulated robot.
 
-    kind: ``"stand"`` (constant references, optional push) or ``"squat"`` (CoM height
-    ``z0 − A + A cos(2π f t)``). zmp: regulator mode (``off``, ``paper``, ``damping``).
+    kind: a scenario of `wbc.scenarios.registry` (``"stand"``: constant references;
+    ``"squat"``: CoM height ``z0 − A + A cos(2π f t)``, amplitude A [m] and frequency f [Hz]
+    its parameters); params: the parameters of a scenario that has no fields here (its
+    ``Params``). zmp: regulator mode (``off``, ``paper``, ``damping``).
     settle [s]: time the robot rests on the floor before the controller starts.
     zmp_gains: the regulator's gains (``make_regulator``); controller: options of the
     stack (`wbc.controller.build_stack`: `StackConfig` fields and `default_stack` keywords,
@@ -85,11 +64,18 @@ class Scenario:
     plant: str = DEFAULT_PLANT
     command_delay: int | None = None
     model_error: float | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+
+    def settings(self) -> dict[str, Any]:
+        """The fields as plain values (``summary.json`` ``settings``; ``params`` only if set)."""
+        out = asdict(self)
+        if not out["params"]:
+            del out["params"]
+        return out
 
     def validate(self) -> Scenario:
         """Check every field; raise ScenarioError naming the first bad one."""
-        if self.kind not in SCENARIOS:
-            raise ScenarioError(f"unknown scenario {self.kind!r}; choose one of {', '.join(SCENARIOS)}")
+        kind = scenario_kind(self.kind)
         if self.zmp not in REGULATORS:
             raise ScenarioError(f"unknown ZMP mode {self.zmp!r}; choose one of {', '.join(REGULATORS)}")
         checks = [
@@ -98,7 +84,7 @@ class Scenario:
             ("push force", self.push.force, 0.0, 500.0, False),
             ("push time", self.push.at, 0.0, 3600.0, False),
             ("push duration", self.push.duration, 0.0, 3600.0, True),
-            ("amplitude", self.amplitude, 0.0, 0.1, False),
+            ("amplitude", self.amplitude, 0.0, 0.1, False),  # the squat's, as every field
             ("frequency", self.frequency, 0.0, 5.0, False),
             ("force noise", self.force_noise, 0.0, 100.0, False),
             ("encoder noise", self.encoder_noise, 0.0, 0.1, False),
@@ -106,10 +92,11 @@ class Scenario:
             ("weight shift time", self.weight_shift_at, 0.0, 3600.0, False),
         ]
         for name, value, lo, hi, strict in checks:
-            v = float(value)
-            if not math.isfinite(v) or v < lo or v > hi or (strict and v == lo):
-                bound = f"{'(' if strict else '['}{lo}, {hi}]"
-                raise ScenarioError(f"{name} must be in {bound}, got {value}")
+            check_range(name, value, lo, hi, strict)
+        if not isinstance(self.params, dict):
+            raise ScenarioError(f"params must be a dict of the scenario's parameters, got "
+                                f"{self.params!r:.60}")
+        kind.validate(self)
         if not (math.isfinite(float(self.weight_shift)) and abs(self.weight_shift) <= 0.06):
             raise ScenarioError(f"weight shift must be in [-0.06, 0.06] m, got {self.weight_shift}")
         for fault in self.faults:
@@ -161,5 +148,3 @@ class Scenario:
             profile = replace(profile, model_error=self.model_error)
         return profile
 
-
-SCENARIOS = ("stand", "squat")

@@ -1,0 +1,91 @@
+"""What a scenario is: its parameters, the references it feeds the stack, its extra log
+columns, metrics and figures (`ScenarioKind`); one module per scenario, listed in
+`wbc.scenarios.registry`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, ClassVar
+
+from wbc.exceptions import WbcError
+
+
+class ScenarioError(WbcError):
+    """A scenario is asked for with out-of-range or inconsistent settings."""
+
+
+def param(default: float, help: str, unit: str, lo: float, hi: float, *,
+          strict: bool = False) -> Any:
+    """A scenario parameter: a dataclass field with its ``help``, ``unit`` and range
+    ``[lo, hi]`` (``(lo, hi]`` if ``strict``), from which the CLI option is made."""
+    return field(default=default, metadata={"help": help, "unit": unit, "range": (lo, hi, strict)})
+
+
+def check_range(name: str, value: float, lo: float, hi: float, strict: bool = False) -> None:
+    """Raise ScenarioError unless ``value`` is finite and within ``[lo, hi]``
+    (``(lo, hi]`` if ``strict``)."""
+    v = float(value)
+    if not math.isfinite(v) or v < lo or v > hi or (strict and v == lo):
+        bound = f"{'(' if strict else '['}{lo}, {hi}]"
+        raise ScenarioError(f"{name} must be in {bound}, got {value}")
+
+
+@dataclass(frozen=True)
+class NoParams:
+    """A scenario without parameters of its own."""
+
+
+class ScenarioKind:
+    """One scenario: override what differs from standing still.
+
+    ``Params``: a dataclass of `param` fields (units, ranges; the CLI options of
+    ``wbc run NAME``). By default a scenario's parameters are `Scenario.params` (a dict).
+    The hooks receive the run's settings ``sc`` (a `wbc.scenarios.scenario.Scenario`), its
+    ``loop`` (a `wbc.scenarios.loop.ClosedLoop`) or its ``log`` (a
+    `wbc.scenarios.log.RunLog`); this module imports none of them (they import it).
+    """
+
+    name: ClassVar[str] = ""
+    description: ClassVar[str] = ""
+    default_duration: ClassVar[float] = 8.0
+    Params: ClassVar[type] = NoParams
+    #: further columns of ``log.csv``, filled by `log_row`
+    log_columns: ClassVar[tuple[str, ...]] = ()
+
+    def params(self, sc: Any) -> Any:
+        """This run's parameters (a ``Params``), from the scenario's settings."""
+        try:
+            return self.Params(**sc.params)
+        except TypeError:
+            names = ", ".join(f.name for f in fields(self.Params)) or "none"
+            raise ScenarioError(f"unknown parameter(s) {', '.join(sorted(sc.params))} for the "
+                                f"{self.name} scenario; its parameters: {names}") from None
+
+    def scenario_fields(self, params: Any) -> dict[str, Any]:
+        """The `Scenario` keyword arguments that carry ``params``."""
+        values = {f.name: getattr(params, f.name) for f in fields(params)}
+        return {"params": values} if values else {}
+
+    def validate(self, sc: Any) -> None:
+        """Check the parameters against their ranges; raise ScenarioError on the first bad one."""
+        p = self.params(sc)
+        for f in fields(p):
+            if "range" in f.metadata:
+                check_range(f.name.replace("_", " "), getattr(p, f.name), *f.metadata["range"])
+
+    def start(self, loop: Any) -> None:
+        """Give the stack its references, once the controller is reset (default: hold the
+        captured targets)."""
+
+    def log_row(self, loop: Any, row: Any, index: dict[str, int]) -> None:
+        """Fill the `log_columns` of one ``log.csv`` row (``index``: column → position)."""
+
+    def metrics(self, sc: Any, log: Any) -> dict[str, Any]:
+        """Further entries of ``summary.json``."""
+        return {}
+
+    def figures(self, log: dict[str, Any], out: Path) -> list[str]:
+        """Further figures written into ``out`` (their file names)."""
+        return []
