@@ -35,20 +35,18 @@ if sys.platform.startswith("linux") and not (
     os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering without a display
 
 import math
-from dataclasses import dataclass
-from pathlib import Path
-from types import TracebackType
-from typing import Any
 
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
 from wbc import kernels
-from wbc.exceptions import ModelError, WbcError
+from wbc.exceptions import ModelError
 from wbc.interface import RobotState
-from wbc.model.robot import SIDES, RobotModel
+from wbc.model.robot import RobotModel
 from wbc.sim.plant import PlantProfile, force_bias, lag_gain, perturb_bodies, sensor_errors
+from wbc.sim.scene import Push, SimulationError, build_scene, scene_index
+from wbc.sim.video import VideoRecorder, check_display, check_video_path, launch_viewer
 from wbc.validation import real
 
 __all__ = [
@@ -59,6 +57,8 @@ __all__ = [
     "SimulationError",
     "VideoRecorder",
     "build_scene",
+    "check_display",
+    "check_video_path",
     "launch_viewer",
 ]
 
@@ -67,141 +67,8 @@ FALL_HEIGHT_RATIO = 0.6
 FALL_TILT = 0.8
 """`MujocoRobot.fell`: fallen when the torso z-axis is further than this from vertical [rad]."""
 
-_FLOOR = "floor"
+
 _CLIP_TOL = 1e-9  # [rad] a command this close to a limit is not counted as clipped
-_OFFSCREEN = (1920, 1080)  # largest offscreen frame [px]
-
-
-class SimulationError(WbcError):
-    """A simulation request is wrong (bad push, bad time step, no display, no renderer)."""
-
-
-@dataclass(frozen=True)
-class Push:
-    """A constant force [N] (world frame) at the torso CoM from ``start`` for ``duration`` [s]."""
-
-    force: np.ndarray
-    start: float
-    duration: float
-
-    @property
-    def end(self) -> float:
-        """End time [s]."""
-        return self.start + self.duration
-
-    @property
-    def impulse(self) -> np.ndarray:
-        """Impulse [N·s]."""
-        return self.force * self.duration
-
-
-def _lookat_quat(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """Quaternion (w, x, y, z) of a camera at ``eye`` looking at ``target``, z up."""
-    back = eye - target
-    back = back / np.linalg.norm(back)
-    right = np.cross([0.0, 0.0, 1.0], back)
-    right = right / np.linalg.norm(right)
-    up = np.cross(back, right)
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.column_stack([right, up, back]).ravel())
-    return quat
-
-
-def build_scene(robot: RobotModel, friction: float = 0.8) -> mujoco.MjSpec:
-    """The robot's MJCF with a floor (sliding friction ``friction``), a light and cameras.
-
-    Cameras: ``track`` (3/4 front view) and ``side`` (from the robot's right, x forward to the
-    right of the image), both following the robot's CoM.
-    """
-    try:
-        spec = mujoco.MjSpec.from_file(str(robot.model_path))
-    except Exception as exc:  # MuJoCo raises a bare ValueError/Exception on a bad file
-        raise ModelError(f"MuJoCo cannot load {robot.model_path}: {exc}") from None
-    pads = _pad_names(robot)
-    foot_bodies = set()
-    for geom in spec.geoms:
-        if geom.name in pads:
-            foot_bodies.add(geom.parent.name)
-    # Every non-foot geom collides with the floor only (contype 2 against the floor's
-    # conaffinity 2, conaffinity 0 so no self-collision); pads keep contype 1.
-    for geom in spec.geoms:
-        if geom.name not in pads and geom.parent.name not in foot_bodies and geom.contype == 0:
-            geom.contype = 2
-            geom.conaffinity = 0
-
-    spec.visual.global_.offwidth = _OFFSCREEN[0]
-    spec.visual.global_.offheight = _OFFSCREEN[1]
-    spec.visual.headlight.ambient = [0.3, 0.3, 0.3]
-    spec.add_texture(
-        name="floor_grid",
-        type=mujoco.mjtTexture.mjTEXTURE_2D,
-        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-        width=256,
-        height=256,
-        rgb1=[0.55, 0.6, 0.65],
-        rgb2=[0.4, 0.45, 0.5],
-    )
-    spec.add_texture(
-        name="sky",
-        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
-        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-        width=64,
-        height=64,
-        rgb1=[0.6, 0.75, 0.9],
-        rgb2=[0.1, 0.15, 0.2],
-    )
-    material = spec.add_material(name="floor_grid", texrepeat=[10, 10], texuniform=True)
-    material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor_grid"
-
-    world = spec.worldbody
-    world.add_geom(
-        name=_FLOOR,
-        type=mujoco.mjtGeom.mjGEOM_PLANE,
-        size=[0.0, 0.0, 0.05],
-        contype=0,
-        conaffinity=3,  # pads (contype 1) and the rest of the robot (contype 2)
-        condim=3,
-        priority=1,  # the floor's friction wins over the pads' in every contact
-        friction=[friction, 0.005, 0.0001],
-        material="floor_grid",
-    )
-    world.add_light(
-        name="sun",
-        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
-        pos=[0.5, -0.5, 2.0],
-        dir=[-0.3, 0.3, -1.0],
-        diffuse=[0.7, 0.7, 0.7],
-        castshadow=True,
-    )
-    base = spec.bodies[1] if len(spec.bodies) > 1 else world
-    target = np.array([0.0, 0.0, -0.05])
-    for name, eye in (("track", [0.75, -0.6, 0.12]), ("side", [0.0, -1.0, 0.0])):
-        eye_arr = np.array(eye)
-        base.add_camera(
-            name=name,
-            mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
-            pos=eye_arr,
-            quat=_lookat_quat(eye_arr, target),
-            fovy=45.0,
-        )
-    return spec
-
-
-def _pad_names(robot: RobotModel) -> set[str]:
-    names: set[str] = set()
-    for side in SIDES:
-        names.update(_side_pads(robot, side))
-    return names
-
-
-def _side_pads(robot: RobotModel, side: str) -> tuple[str, ...]:
-    frames = robot.feet[side].sensor_frames
-    if not frames:
-        raise ModelError(
-            f"foot {side!r} of {robot.name} gives sensor positions, not frames: the simulation "
-            "needs sensor frame names to find the contact pads"
-        )
-    return tuple(name.replace("fsr", "pad") for name in frames)
 
 
 def _view_or_index(array: np.ndarray, index: np.ndarray) -> np.ndarray | None:
@@ -283,55 +150,16 @@ class MujocoRobot:
         self._n_sub = n_sub
         self._dt = n_sub * physics_dt
         m = self.model
-
-        def obj_id(kind: mujoco.mjtObj, name: str, what: str) -> int:
-            i = mujoco.mj_name2id(m, kind, name)
-            if i < 0:
-                raise ModelError(f"{what} {name!r} is not in the MuJoCo model {robot.model_path}")
-            return i
-
-        jids = [obj_id(mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in robot.joint_names]
-        self._qadr = np.array([m.jnt_qposadr[j] for j in jids])
-        self._vadr = np.array([m.jnt_dofadr[j] for j in jids])
-        act_of_joint = {
-            int(m.actuator_trnid[a, 0]): a
-            for a in range(m.nu)
-            if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
-        }
-        missing = [robot.joint_names[k] for k, j in enumerate(jids) if j not in act_of_joint]
-        if missing:
-            raise ModelError(f"joints without a position actuator in the MJCF: {', '.join(missing)}")
-        self._act = np.array([act_of_joint[j] for j in jids])
-        lo, hi = m.actuator_ctrlrange[self._act].T
-        limited = m.actuator_ctrllimited[self._act].astype(bool)
-        self._ctrl_lo = np.where(limited, lo, -np.inf)
-        self._ctrl_hi = np.where(limited, hi, np.inf)
-
-        self._floor = obj_id(mujoco.mjtObj.mjOBJ_GEOM, _FLOOR, "geom")
-        # _pad_slot[geom] = index of the pad in the flat (left sensors, right sensors) vector,
-        # -1 for other geoms; the extra last entry maps "no pad" (-1) to -1.
-        self._pad_slot = np.full(m.ngeom + 1, -1, dtype=int)
-        self._side_slices: dict[str, slice] = {}
-        slot = 0
-        for side in SIDES:
-            pads = _side_pads(robot, side)
-            for pad in pads:
-                self._pad_slot[obj_id(mujoco.mjtObj.mjOBJ_GEOM, pad, "pad geom")] = slot
-                slot += 1
-            self._side_slices[side] = slice(slot - len(pads), slot)
-        self._n_pads = slot
+        ix = scene_index(m, robot)
+        self._qadr, self._vadr, self._act = ix.qadr, ix.vadr, ix.act
+        self._ctrl_lo, self._ctrl_hi = ix.ctrl_lo, ix.ctrl_hi
+        self._floor, self._pad_slot = ix.floor, ix.pad_slot
+        self._side_slices, self._n_pads = ix.side_slices, ix.n_pads
         self._force_buf = np.zeros(6)
         self._jit = kernels.resolve(jit)
         self._pyramidal = bool(m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL)
 
-        torso = robot.torso_frame or "torso"
-        body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, torso)
-        if body < 0:
-            site = obj_id(mujoco.mjtObj.mjOBJ_SITE, torso, "torso body or site")
-            body = int(m.site_bodyid[site])
-        self._torso = body
-        self._imu_gyro = self._imu_sensor(mujoco.mjtSensor.mjSENS_GYRO)
-        self._imu_accel = self._imu_sensor(mujoco.mjtSensor.mjSENS_ACCELEROMETER)
+        self._torso, self._imu_gyro, self._imu_accel = ix.torso, ix.imu_gyro, ix.imu_accel
         self._base_free = m.njnt > 0 and m.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE
         self._init_buffers()
 
@@ -393,17 +221,6 @@ class MujocoRobot:
         self._noise_or_empty = np.zeros(0) if self._noise is None else self._noise
         self._plant_kernel = self._jit and (
             self._lag_a < 1.0 or self._has_bias or self._quantum > 0.0)
-
-    def _imu_sensor(self, kind: mujoco.mjtSensor) -> slice | None:
-        m = self.model
-        site = -1
-        if self.robot.imu_frame:
-            site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, self.robot.imu_frame)
-        for s in range(m.nsensor):
-            if m.sensor_type[s] == kind and (site < 0 or m.sensor_objid[s] == site):
-                adr = int(m.sensor_adr[s])
-                return slice(adr, adr + 3)
-        return None
 
     # --- RobotInterface -------------------------------------------------------------------
     @property
@@ -774,161 +591,3 @@ class MujocoRobot:
         """One RGB frame (height, width, 3) of the current state from ``camera``."""
         renderer.update_scene(self.data, camera=camera)
         return renderer.render()
-
-
-def _has_display() -> bool:
-    return not sys.platform.startswith("linux") or bool(
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    )
-
-
-def _ensure_offscreen_gl() -> None:
-    """Without a display, make MuJoCo's Renderer use EGL even if mujoco was imported before
-    this module set MUJOCO_GL (its GL backend is chosen at import time)."""
-    if _has_display() or os.environ.get("MUJOCO_GL", "egl").lower() not in ("egl", ""):
-        return
-    try:
-        from mujoco.rendering.classic import gl_context
-
-        if getattr(gl_context.GLContext, "__module__", "").startswith("mujoco.egl"):
-            return
-        from mujoco.egl import GLContext
-
-        gl_context.GLContext = GLContext
-    except (ImportError, RuntimeError, AttributeError):  # leave it; Renderer will say why
-        pass
-
-
-class VideoRecorder:
-    """Record a `MujocoRobot` at ``fps`` frames per simulated second: call `capture` every step.
-
-    Writes an H.264 MP4 with imageio + imageio-ffmpeg (dependencies of wbc; SimulationError
-    naming what to install when they are missing). A context manager; `close` finishes the file.
-    """
-
-    def __init__(
-        self,
-        sim: MujocoRobot,
-        path: str | Path,
-        fps: int = 30,
-        width: int = 640,
-        height: int = 480,
-        camera: str | int = "track",
-    ) -> None:
-        if not (isinstance(fps, int | float) and 0 < fps <= 1000):
-            raise SimulationError(f"fps must be in (0, 1000], got {fps!r}")
-        if not (0 < width <= _OFFSCREEN[0] and 0 < height <= _OFFSCREEN[1]):
-            raise SimulationError(f"frame size must be at most {_OFFSCREEN[0]}x{_OFFSCREEN[1]} px")
-        if width % 2 or height % 2:
-            raise SimulationError("frame width and height must be even (H.264 needs it)")
-        self.sim = sim
-        self.path = Path(path)
-        self.fps = float(fps)
-        self.camera = camera
-        _ensure_offscreen_gl()
-        try:
-            self._renderer = mujoco.Renderer(sim.model, height=height, width=width)
-        except Exception as exc:
-            raise SimulationError(
-                f"cannot create a MuJoCo renderer ({exc}); without a display set MUJOCO_GL=egl "
-                "before importing mujoco (wbc.sim.mujoco_backend does when DISPLAY is unset)"
-            ) from None
-        try:
-            self._writer = _mp4_writer(self.path, self.fps)
-        except SimulationError:
-            self._renderer.close()
-            raise
-        self.output = self.path
-        self.frames = 0
-        self._next_t = sim.time
-        self._closed = False
-
-    def capture(self, force: bool = False) -> bool:
-        """Render a frame if one is due (or ``force``); True when a frame was written."""
-        if self._closed:
-            raise SimulationError("this VideoRecorder is closed")
-        if not force and self.sim.time < self._next_t - 1e-9:
-            return False
-        self._writer.append_data(self.sim.render(self._renderer, self.camera))
-        self.frames += 1
-        self._next_t += 1.0 / self.fps
-        return True
-
-    def close(self) -> Path:
-        """Finish the video; returns its path."""
-        if not self._closed:
-            self._closed = True
-            self._writer.close()
-            self._renderer.close()
-        return self.output
-
-    def __enter__(self) -> VideoRecorder:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
-
-
-def check_video_path(path: str | Path) -> None:
-    """Raise SimulationError (one line: what is wrong, what to install) unless an MP4 can be
-    written at ``path``: it ends in ``.mp4``, and imageio and imageio-ffmpeg with its ffmpeg
-    binary are there. Cheap: call it before a long run."""
-    path = Path(path)
-    if path.suffix.lower() != ".mp4":
-        raise SimulationError(f"the video file must end in .mp4, got {path}")
-    try:
-        import imageio.v2  # noqa: F401
-        import imageio_ffmpeg
-
-        imageio_ffmpeg.get_ffmpeg_exe()
-    except (ImportError, RuntimeError) as exc:
-        raise SimulationError(
-            f"writing {path.name} needs imageio and imageio-ffmpeg ({_one_line(exc)}): "
-            "pip install imageio imageio-ffmpeg"
-        ) from None
-
-
-def _mp4_writer(path: Path, fps: float) -> Any:
-    """An imageio writer of an H.264 MP4 at ``path``; SimulationError (one line) when it
-    cannot write one."""
-    check_video_path(path)
-    import imageio.v2 as imageio
-
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "wb"):
-            pass
-        return imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=2)
-    except (OSError, ValueError, RuntimeError) as exc:
-        raise SimulationError(f"cannot write the video {path}: {_one_line(exc)}") from None
-
-
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split())
-
-
-def check_display() -> None:
-    """Raise SimulationError (one line, naming what to do instead) when there is no display for
-    the interactive viewer."""
-    if not _has_display():
-        raise SimulationError(
-            "no display (DISPLAY/WAYLAND_DISPLAY unset): the viewer needs one; record a video "
-            "instead: wbc run ... --video FILE.mp4"
-        )
-
-
-def launch_viewer(sim: MujocoRobot) -> Any:
-    """Open MuJoCo's passive viewer on ``sim``; returns its handle.
-
-    Use: ``with launch_viewer(sim) as v: while v.is_running(): sim.step(); v.sync()``.
-    Raises SimulationError without a display (`check_display`).
-    """
-    check_display()
-    import mujoco.viewer
-
-    return mujoco.viewer.launch_passive(sim.model, sim.data)
