@@ -32,16 +32,15 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
-from dataclasses import replace
 
 import numpy as np
 from _common import OUT, log
 
-from wbc.controller import default_stack
 from wbc.controller.zmp_regulation import DESIGN_DELAY_MARGIN, DelayRobustDamping, ZmpRegulator
 from wbc.model import load_robot
 from wbc.model.kinematics import Kinematics
-from wbc.sim.mujoco_backend import MujocoRobot
+from wbc.scenarios import Scenario
+from wbc.scenarios.loop import build_loop
 from wbc.sim.plant import PlantProfile
 
 T = 0.001
@@ -80,23 +79,22 @@ class _Injection(ZmpRegulator):
 
 def identify(axis: int, source: str, delay: int, periods: int = 5) -> dict[str, np.ndarray]:
     """Frequency responses from ``source`` ("u" or "F") on ``axis`` to c and ε."""
-    robot = load_robot("hoap3")
     # the default plant (its sensors and delay) with the controller's own model: the design is
-    # for the nominal robot; experiments/margins.py checks it against model error
-    plant = replace(PlantProfile.from_robot(robot), command_delay=delay, model_error=0.0)
-    sim = MujocoRobot(robot, plant=plant, seed=axis)
-    sim.reset()
-    sim.settle(1.0)
+    # for the nominal robot; experiments/margins.py checks it against model error. The closed
+    # loop of wbc run, without the supervisor (it would fade the injection out).
+    scenario = Scenario("stand", duration=periods * PERIOD * T, zmp="off", seed=axis,
+                        command_delay=delay, model_error=0.0)
+    loop = build_loop(scenario, supervised=False)
+    sim, ctrl = loop.sim, loop.ctrl
     rng = np.random.default_rng(axis)
     t = np.arange(PERIOD) * T
     phases = rng.uniform(0.0, 2.0 * np.pi, LINES.size)
     base = np.cos(2.0 * np.pi * (LINES[:, None] / 4.0) * t[None, :] + phases[:, None]).sum(0)
     signal = np.tile(base / np.abs(base).max() * AMPLITUDE[source], periods)
-    ctrl = default_stack(robot, zmp="off")
-    ctrl.task("com").regulator = _Injection(signal if source == "u" else 0 * signal, axis)
+    com_task = ctrl.task("com")
+    com_task.regulator = _Injection(signal if source == "u" else 0 * signal, axis)
+    com_task.regulator.reset()
     bot = sim
-    state = bot.read()
-    ctrl.reset(state.q, t=0.0, q_command=sim.q_ref)
     n = signal.size
     c, e = np.zeros(n), np.zeros(n)
     force = np.zeros(3)

@@ -18,20 +18,18 @@ from dataclasses import asdict
 import numpy as np
 from _common import fmt, log, save, table
 
-from wbc.controller import StackConfig, build_stack
-from wbc.model import load_robot
-from wbc.sim.mujoco_backend import MujocoRobot
+from wbc.controller import StackConfig
+from wbc.scenarios import Scenario
+from wbc.scenarios.loop import build_loop
 
 
 def run(controller: dict, held: bool, seconds: float = 1.5) -> dict:
-    robot = load_robot("hoap3")
-    sim = MujocoRobot(robot)
-    sim.reset()
-    sim.settle(1.0)
-    ctrl = build_stack(robot, controller, dt=sim.dt)
-    state = sim.read()
+    # the closed loop of wbc run on the ideal plant, without the supervisor; the controller
+    # starts from the held command or not
+    loop = build_loop(Scenario("stand", duration=seconds, plant="ideal", controller=controller),
+                      supervised=False, hold_command=held)
+    robot, sim, ctrl = loop.robot, loop.sim, loop.ctrl
     command = sim.q_ref
-    ctrl.reset(state.q, 0.0, q_command=command if held else None)
     weight = robot.total_mass * 9.81
     com0 = sim.com_world()
     prev = command
