@@ -38,7 +38,7 @@ from dataclasses import replace
 import numpy as np
 from _common import OUT, log
 
-from wbc.controller import paper_stack
+from wbc.controller import default_stack
 from wbc.controller.zmp_regulation import DESIGN_DELAY_MARGIN, DelayRobustDamping, ZmpRegulator
 from wbc.model import load_robot
 from wbc.model.kinematics import Kinematics
@@ -92,16 +92,18 @@ def identify(axis: int, source: str, delay: int, periods: int = 5) -> dict[str, 
     sim = MujocoRobot(robot, plant=plant, seed=axis)
     sim.reset()
     sim.settle(1.0)
+    ctrl = default_stack(robot, zmp="off")
+    state = sim.read()
+    ctrl.reset(state.q, t=0.0, q_command=sim.q_ref)
     rng = np.random.default_rng(axis)
     t = np.arange(PERIOD) * T
     phases = rng.uniform(0.0, 2.0 * np.pi, LINES.size)
     base = np.cos(2.0 * np.pi * (LINES[:, None] / 4.0) * t[None, :] + phases[:, None]).sum(0)
     signal = np.tile(base / np.abs(base).max() * AMPLITUDE[source], periods)
-    ctrl = paper_stack(robot, zmp="off")
-    ctrl.task("com").regulator = _Injection(signal if source == "u" else 0 * signal, axis)
+    com_task = ctrl.task("com")
+    com_task.regulator = _Injection(signal if source == "u" else 0 * signal, axis)
+    com_task.regulator.reset()
     bot = sim
-    state = bot.read()
-    ctrl.reset(state.q, t=0.0, q_command=sim.q_ref)
     n = signal.size
     c, e = np.zeros(n), np.zeros(n)
     force = np.zeros(3)

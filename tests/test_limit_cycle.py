@@ -8,8 +8,8 @@ import math
 import numpy as np
 
 from wbc.scenarios import Scenario, run_scenario
+from wbc.sensing.faultlog import FaultLog
 from wbc.sensing.limit_cycle import LimitCycleMonitor
-from wbc.sensing.plausibility import FaultLog
 from wbc.sim.faults import parse_fault
 
 DT = 0.001

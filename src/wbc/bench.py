@@ -1,7 +1,7 @@
 """``wbc bench``: what one control tick costs, and how fast the closed loop runs.
 
-The tick timed is the HOAP-3 controller of the paper (``paper_stack(robot, zmp="damping",
-literal=True)``: feet relative pose ≻ CoM with the CoM-velocity-damping ZMP regulator ≻
+The tick timed is the HOAP-3 controller of the paper (``paper_stack(robot, zmp="damping")``:
+feet relative pose ≻ CoM with the CoM-velocity-damping ZMP regulator ≻
 joint-limit avoidance), fed the foot forces, on a *kinematic loop* (the command of one tick is
 the measured posture of the next) following the squat reference (3 cm at 0.25 Hz) after a
 warm-up. Each tick is timed as a whole (``perf_counter_ns`` around ``step``) and by stage
@@ -40,13 +40,20 @@ import platform
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 
 from wbc import kernels
-from wbc.controller import STAGES, SquatReference, WholeBodyController, paper_stack
+from wbc.controller import (
+    STAGES,
+    SquatReference,
+    StackConfig,
+    WholeBodyController,
+    default_stack,
+    paper_stack,
+)
 from wbc.model import load_robot
 from wbc.model.robot import RobotModel
 from wbc.tasks import FrameTask
@@ -97,7 +104,7 @@ def make_controller(robot: RobotModel, stack: str = "paper", variant: str = "our
     (built with the compiled kernels off: the NumPy reference path)."""
 
     def build() -> WholeBodyController:
-        ctrl = paper_stack(robot, zmp="damping", literal=stack == "paper")
+        ctrl = (paper_stack if stack == "paper" else default_stack)(robot, zmp="damping")
         if stack == "hands":
             ctrl.add_task(FrameTask("l_hand_tip", "position"))
             ctrl.add_task(FrameTask("r_hand_tip", "position"))
@@ -211,19 +218,17 @@ def time_ticks(
 
 def closed_loop(robot: RobotModel, kind: str, seconds: float, stack: str = "three"
                 ) -> dict[str, float | bool]:
-    """Real-time factor of a lean closed loop (controller + MuJoCo, no logging)."""
-    from wbc.sim.mujoco_backend import MujocoRobot
+    """Real-time factor of a lean closed loop (controller + MuJoCo, no logging): the
+    scenario ``kind``'s loop (`wbc.scenarios.loop.build_loop`) on the ideal plant, without
+    the supervisor."""
+    from wbc.scenarios import Scenario
+    from wbc.scenarios.loop import build_loop
 
-    sim = MujocoRobot(robot)
-    sim.reset()
-    sim.settle(1.0)
-    ctrl = paper_stack(robot, zmp="damping", dt=sim.dt, literal=stack == "three")
-    state = sim.read()
-    t0 = sim.time
-    ctrl.reset(state.q)
-    if kind == "squat":
-        com = ctrl.task("com")
-        com.reference = SquatReference(com.desired, 0.03, 0.25)
+    options = asdict(StackConfig.paper()) if stack == "three" else {}
+    scenario = Scenario(kind, duration=max(seconds, 1e-3), zmp="damping", robot=robot.name,
+                        plant="ideal", controller=options)
+    loop = build_loop(scenario, supervised=False, hold_command=False, robot=robot)
+    sim, ctrl, t0 = loop.sim, loop.ctrl, loop.t_start
     ticks = round(seconds / sim.dt)
     now = time.perf_counter_ns
     ctrl_ns = 0
@@ -313,7 +318,7 @@ def run(args: argparse.Namespace) -> int:
     ours = ticks["ours"]
     result: dict[str, Any] = {
         "robot": "hoap3",
-        "stack": "feet > CoM + ZMP (damping) > joint limits (paper_stack literal=True)",
+        "stack": "feet > CoM + ZMP (damping) > joint limits (paper_stack)",
         "reference_motion": "squat 3 cm at 0.25 Hz, kinematic loop, foot forces passed in",
         "ticks": ours["ticks"],
         "warmup_ticks": args.warmup,

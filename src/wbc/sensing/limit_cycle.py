@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from wbc.sensing.plausibility import FaultLog
+from wbc.sensing.faultlog import FaultLog
 from wbc.sensing.zmp import ZmpMeasurement
 
 __all__ = ["LIMIT_CYCLE_FALLBACK", "LimitCycleMonitor"]
