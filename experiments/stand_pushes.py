@@ -53,7 +53,7 @@ def evaluate(mode: str, gains: dict, controller: dict, noise: dict, quick: bool,
         "zmp_rms_quiet_whole_run_mm": 1e3 * quiet["zmp_err_rms_m"],
         "zmp_rms_after_push_mm": None if summary["fell"] else 1e3 * zmp_rms(lg, PUSH_AT + 1.1),
     }
-    log(f"{mode} {json.dumps(gains)}{' noise' if noise else ''}: recovery "
+    log(f"{mode} {json.dumps(gains)}{' noise' if 'encoder_noise' in noise else ''}: recovery "
         f"{fmt(res['recovery_1Ns_forward_s'], 3)} s ({timer})")
     res["sustained_1p5s_forward_N"] = largest_sustained_push(mode, tol=0.1, checks=checks, **kw)
     if not quick:
