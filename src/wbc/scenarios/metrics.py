@@ -45,8 +45,10 @@ OSCILLATION_ZMP_STD = 0.003
 """[m] oscillating when either foot's ZMP (x or y, valid samples) has a larger std over the
 window: a quiet stance stays well under 1 mm, a rocking one reaches 10–20 mm."""
 OSCILLATION_LOAD_PTP = 0.20
-"""[fraction of the body weight] oscillating when W_left − W_right swings peak to peak by more
-than this over the window: the weight rocks from foot to foot."""
+"""[fraction of the body weight] oscillating when W_left − W_right swings by more than this
+peak to peak over the window: the weight rocks from foot to foot. Measured as the std of a sine
+of that peak to peak (ptp / 2√2), so that sensor noise and the jitter of a standing robot, whose
+extreme samples over a second reach 5–7 std, are not read as rocking."""
 
 OSCILLATION_AFTER_PUSH = 1.0
 """[s] after a push ends, this long is recovery, not a limit cycle: the window starts later
@@ -124,10 +126,10 @@ def _swings(x: np.ndarray, h: float) -> int:
 
 def _signals(zl: np.ndarray, zr: np.ndarray, diff: np.ndarray, weight: float
              ) -> list[tuple[np.ndarray, float, bool]]:
-    """(samples, threshold, is a peak-to-peak threshold) of each watched signal: four ZMP
-    coordinates (std) and the load difference (peak to peak)."""
+    """(samples, std threshold, False) of each watched signal: four ZMP coordinates and the
+    load difference (the std of a sine of `OSCILLATION_LOAD_PTP` × weight peak to peak)."""
     out = [(z[:, a], OSCILLATION_ZMP_STD, False) for z in (zl, zr) for a in (0, 1)]
-    out.append((diff, OSCILLATION_LOAD_PTP * weight, True))
+    out.append((diff, OSCILLATION_LOAD_PTP * weight / (2.0 * math.sqrt(2.0)), False))
     return out
 
 
@@ -159,8 +161,8 @@ def oscillation(
     ``weight`` [N] the body weight; ``dt`` [s] the tick; ``start`` [s]: the window never begins
     before it (the runner passes a push's end + `OSCILLATION_AFTER_PUSH`: a push and the
     recovery from it are no limit cycle). Over the last `OSCILLATION_WINDOW`: rocking when
-    either foot's ZMP std (x or y) > `OSCILLATION_ZMP_STD` or the load difference's peak to
-    peak > `OSCILLATION_LOAD_PTP` × weight, counting only a signal that swings back and forth
+    either foot's ZMP std (x or y) > `OSCILLATION_ZMP_STD` or the load difference's std > that
+    of a sine of `OSCILLATION_LOAD_PTP` × weight peak to peak, counting only a signal that swings back and forth
     (`OSCILLATION_MIN_SWINGS`; a drift, a weight shift or a slow return does not); sustained
     when the window's second half rocks and has not decayed below `OSCILLATION_DECAY` of the
     first half's excess (a dying transient is no limit cycle; a growing one is). A window
