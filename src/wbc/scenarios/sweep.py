@@ -4,7 +4,8 @@ Short pushes last 0.1 s and are graded by their impulse [N·s]; sustained ones l
 graded by their force [N]. Every push is run with and without ZMP regulation (``off`` and the
 default ``damping``), each run in its own process (`concurrent.futures.ProcessPoolExecutor`).
 `sweep_pushes` writes ``pushes.csv`` (one row per run: direction, duration, force, impulse, zmp
-mode, fell — a fall or the supervisor's safe state —, recovery time, peak ZMP error),
+mode, fell — a fall or the supervisor's safe state —, recovery time, peak ZMP error; also as
+``pushes.parquet``; the runs are a `wbc.studies` study, so a rerun resumes),
 ``push_map.png`` (polar plots of the largest push survived per direction, one curve per ZMP
 mode) and ``sweep.json`` (the grid and the largest
 pushes survived).
@@ -327,11 +328,15 @@ def sweep_pushes(
     plant: str | None = None,
     command_delay: int | None = None,
     model_error: float | None = None,
+    engine: Any = None,
 ) -> SweepResult:
-    """Run the push-recovery sweep; write ``pushes.csv``, ``push_map.png``, ``sweep.json``.
+    """Run the push-recovery sweep; write ``pushes.csv``/``.parquet``, ``push_map.png``,
+    ``sweep.json``.
 
     ``plant`` (None: the scenarios' `DEFAULT_PLANT`), ``command_delay`` and ``model_error``: the
-    simulated plant of every run, as in `wbc.scenarios.scenario.Scenario`."""
+    simulated plant of every run, as in `wbc.scenarios.scenario.Scenario`. The runs are the
+    trials of a `wbc.studies` study on ``engine`` (default: a local pool of ``jobs``
+    processes); with ``out``, each row is appended as it finishes and a rerun resumes."""
     from dataclasses import replace
 
     from wbc.model import load_robot
@@ -351,22 +356,30 @@ def sweep_pushes(
         raise SweepError(str(exc)) from None
     cases = [replace(c, plant=plant, command_delay=command_delay, model_error=model_error)
              for c in grid.cases()]
-    t0 = time.perf_counter()
-    rows = run_cases(cases, jobs=jobs, progress=progress)
-    result = SweepResult(rows, grid, wall_s=time.perf_counter() - t0)
+    from wbc.studies import LocalEngine, run_study
+    from wbc.studies.pushes import push_study
+
+    study = push_study(cases, {"grid": asdict(grid), "plant": plant, "command_delay": command_delay,
+                               "model_error": model_error})
+    engine = LocalEngine(jobs) if engine is None else engine
+    done = run_study(study, out, engine, progress=progress)
+    rows = done.rows
+    result = SweepResult(rows, grid, wall_s=done.wall_s)
     for kind in ("short", "sustained"):
         result.largest[kind] = {m: largest_survived(rows, kind, m) for m in grid.modes}
     if out is not None:
         from wbc.plots.robustness import save_push_map
 
         out.mkdir(parents=True, exist_ok=True)
-        write_table(rows, out / "pushes.csv")
         save_push_map(rows, out / "push_map.png", grid.short_duration, grid.sustained_duration)
         info = {
             "grid": asdict(grid),
             "plant": {**profile.as_dict(), "name": plant},
             "runs": len(rows),
-            "jobs": jobs,
+            "ran_now": done.ran,
+            "resumed": done.skipped,
+            "engine": done.engine,
+            "jobs": done.workers,
             "wall_s": result.wall_s,
             "limit_violations": sum(r["limit_violations"] for r in rows),
             "largest_short_impulse_ns": _json_keys(result.largest["short"]),

@@ -1,0 +1,165 @@
+"""The study runner: a list of seeded trials, one engine, one results table, resume, progress."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from wbc.exceptions import WbcError
+from wbc.studies.engines import LocalEngine, RayEngine
+from wbc.studies.table import StudyTable
+from wbc.studies.trials import Trial
+
+__all__ = ["Study", "StudyError", "StudyResult", "run_study"]
+
+
+class StudyError(WbcError):
+    """A study asked for with bad settings, or an output folder holding another study."""
+
+
+@dataclass
+class Study:
+    """What to run: ``name`` (the table is ``TABLE.csv/.parquet``), the ``trials``, the
+    module-level ``run(trial) -> row`` and the table's column types (``schema``, beginning
+    with ``trial`` and ``trial_id``). ``settings``: what makes two studies the same one (saved
+    in ``study.json``; a folder holding other settings is refused)."""
+
+    name: str
+    table: str
+    trials: list[Trial]
+    run: Callable[[Trial], dict[str, Any]]
+    schema: dict[str, str]
+    settings: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class StudyResult:
+    """The rows of the whole study in trial order; how many ran now, how many were already done."""
+
+    rows: list[dict[str, Any]]
+    ran: int
+    skipped: int
+    wall_s: float
+    engine: str
+    workers: int
+    trial_s: list[float] = field(default_factory=list)
+
+
+class _Bar:
+    """``NAME [#####     ] 42/272 trials  1m10s, ETA 2m30s`` on stderr (every 10 % off a tty)."""
+
+    def __init__(self, label: str, total: int, skipped: int, enabled: bool):
+        self.label, self.total, self.skipped, self.enabled = label, max(total, 1), skipped, enabled
+        self.tty = sys.stderr.isatty()
+        self.t0 = time.perf_counter()
+        self._decile = -1
+        self._last = 0.0
+
+    def update(self, done: int) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if self.tty and now - self._last < 0.2 and done < self.total:
+            return
+        self._last = now
+        frac = done / self.total
+        wall = now - self.t0
+        eta = wall / frac - wall if frac > 0 else float("nan")
+        resumed = f" ({self.skipped} already done)" if self.skipped else ""
+        text = (f"{self.label} [{'#' * int(30 * frac):<30}] {done}/{self.total} trials{resumed}  "
+                f"{_clock(wall)}, ETA {_clock(eta)}")
+        if self.tty:
+            print("\r" + text, end="", file=sys.stderr, flush=True)
+        elif int(10 * frac) > self._decile:
+            self._decile = int(10 * frac)
+            print(text, file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.enabled and self.tty:
+            print(file=sys.stderr)
+
+
+def _clock(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    m, s = divmod(round(seconds), 60)
+    h, m = divmod(m, 60)
+    return f"{h}h{m:02d}m" if h else (f"{m}m{s:02d}s" if m else f"{s}s")
+
+
+def _check_folder(out: Path, study: Study) -> None:
+    info = out / "study.json"
+    settings = json.loads(json.dumps({"study": study.name, **study.settings}))
+    if info.exists():
+        try:
+            old = json.loads(info.read_text()).get("settings")
+        except (json.JSONDecodeError, AttributeError):
+            old = None
+        if old != settings:
+            raise StudyError(f"{out} holds another study ({info} has other settings): choose "
+                             "another --out folder or remove it")
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        info.write_text(json.dumps({"settings": settings}, indent=2) + "\n")
+
+
+def run_study(
+    study: Study,
+    out: Path | None,
+    engine: LocalEngine | RayEngine | None = None,
+    *,
+    progress: bool = True,
+) -> StudyResult:
+    """Run the trials of ``study`` not yet in ``out``'s table on ``engine`` (default: a local
+    pool over every CPU), appending each row as it finishes; the table in trial order.
+
+    ``out`` None: no table, no resume (the rows are only returned)."""
+    engine = engine or LocalEngine()
+    ids = [t.id for t in study.trials]
+    if len(set(ids)) != len(ids):
+        raise StudyError(f"study {study.name}: two trials have the same parameters")
+    table: StudyTable | None = None
+    done: set[str] = set()
+    if out is not None:
+        _check_folder(Path(out), study)
+        table = StudyTable(Path(out), study.table, study.schema)
+        done = table.done()
+    todo = [t for t in study.trials if t.id not in done]
+    rows: list[dict[str, Any]] = [] if table is None else list(table.rows)
+    skipped = len(study.trials) - len(todo)
+    if todo:
+        engine.start()
+    if progress and todo:
+        from wbc.scenarios.progress import announce_compile
+
+        announce_compile()
+    bar = _Bar(f"{study.name}", len(todo), skipped, progress and bool(todo))
+    seconds: list[float] = []
+    t0 = time.perf_counter()
+    bar.update(0)
+    try:
+        for trial, row, s in engine.run(study.run, todo):
+            full = {"trial": trial.index, "trial_id": trial.id, **row}
+            if table is not None:
+                table.append(full)
+            else:
+                rows.append(full)
+            seconds.append(s)
+            bar.update(len(seconds))
+    finally:
+        bar.close()
+        if table is not None:
+            table.close()
+    wall = time.perf_counter() - t0
+    if table is not None:
+        wanted = set(ids)
+        rows = [r for r in table.finish() if r["trial_id"] in wanted]
+    else:
+        rows.sort(key=lambda r: r["trial"])
+    return StudyResult(rows, len(seconds), skipped, wall, engine.name, engine.workers, seconds)
