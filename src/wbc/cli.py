@@ -152,9 +152,35 @@ def cmd_faults(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """The push-recovery map: stand, pushed over a grid of directions and strengths."""
+    """A study: the push-recovery map, Monte-Carlo robustness or a ZMP-regulator gain study."""
     from pathlib import Path
 
+    from wbc.studies import make_engine
+
+    engine = make_engine(args.engine, jobs=args.jobs, address=args.address)
+    out = Path(args.out) if args.out else Path("out") / ("sweep" if args.what == "pushes" else args.what)
+    if args.what != "pushes":
+        for flag, value in (("--modes", args.modes), ("--command-delay", args.command_delay),
+                            ("--model-error", args.model_error)):
+            if value is not None:
+                raise UserError(f"{flag} is for wbc sweep pushes"
+                                + (" (montecarlo draws it: see its --*-range options)"
+                                   if args.what == "montecarlo" and flag != "--modes" else ""))
+    if args.what != "gains" and (args.param or args.objective):
+        raise UserError("--param and --objective are for wbc sweep gains")
+    try:
+        if args.what == "montecarlo":
+            return _sweep_montecarlo(args, engine, out)
+        if args.what == "gains":
+            return _sweep_gains(args, engine, out)
+        return _sweep_pushes(args, engine, out)
+    except KeyboardInterrupt:
+        print(f"\nwbc sweep: interrupted; {out} holds every finished trial: rerun the same "
+              "command to resume", file=sys.stderr)
+        raise
+
+
+def _sweep_pushes(args: argparse.Namespace, engine: Any, out: Any) -> int:
     from wbc.scenarios.sweep import GRIDS, format_largest, sweep_pushes
 
     grid = GRIDS[args.grid]
@@ -162,16 +188,73 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         from dataclasses import replace
 
         grid = replace(grid, modes=tuple(m.strip() for m in args.modes.split(",") if m.strip()))
-    out = Path(args.out) if args.out else Path("out") / "sweep"
     _output_folder(out)
     result = sweep_pushes(grid, out, jobs=args.jobs, progress=not args.quiet, plant=args.plant,
-                          command_delay=args.command_delay, model_error=args.model_error)
+                          command_delay=args.command_delay, model_error=args.model_error,
+                          engine=engine)
     print(f"push sweep ({args.grid} grid): {len(result.rows)} runs in {result.wall_s:.0f} s; "
           "largest push survived per direction:")
     print(format_largest(result))
     violations = sum(r["limit_violations"] for r in result.rows)
     print(f"  limit violations over all runs: {violations}")
-    print(f"  wrote {out}/pushes.csv, push_map.png, sweep.json")
+    print(f"  wrote {out}/pushes.csv, pushes.parquet, push_map.png, sweep.json")
+    return 0
+
+
+def _range_arg(text: str, flag: str, whole: bool = False) -> tuple[float, float]:
+    lo, sep, hi = text.partition(":")
+    try:
+        pair = (int(lo), int(hi)) if whole else (float(lo), float(hi))
+    except ValueError:
+        raise UserError(f"{flag} must be LO:HI{' (whole numbers)' if whole else ''}, got {text!r}") from None
+    if not sep:
+        raise UserError(f"{flag} must be LO:HI, got {text!r}")
+    return pair
+
+
+def _sweep_montecarlo(args: argparse.Namespace, engine: Any, out: Any) -> int:
+    from wbc.studies.montecarlo import MonteCarlo, format_summary, run_monte_carlo
+
+    mc = MonteCarlo(
+        trials=args.trials, seed=args.seed, zmp=args.zmp, plant=args.plant,
+        model_error=_range_arg(args.model_error_range, "--model-error-range"),
+        command_delay=_range_arg(args.delay_range, "--delay-range", whole=True),  # type: ignore[arg-type]
+        force_noise=_range_arg(args.force_noise_range, "--force-noise-range"),
+        encoder_noise=_range_arg(args.encoder_noise_range, "--encoder-noise-range"),
+        impulse=_range_arg(args.impulse_range, "--impulse-range"),
+        direction=_range_arg(args.direction_range, "--direction-range"),
+    ).validate()
+    _output_folder(out)
+    result, summary = run_monte_carlo(mc, out, engine, progress=not args.quiet)
+    print(f"{result.ran} trials run now, {result.skipped} already done, in {result.wall_s:.0f} s "
+          f"({result.engine}, {result.workers} workers)")
+    print(format_summary(summary))
+    print(f"  wrote {out}/montecarlo.csv, montecarlo.parquet, montecarlo.json, montecarlo.png")
+    return 0
+
+
+def _sweep_gains(args: argparse.Namespace, engine: Any, out: Any) -> int:
+    from wbc.studies.gains import GainStudy, parse_param, run_gains
+
+    try:
+        directions = tuple(float(d) for d in args.directions.split(","))
+    except ValueError:
+        raise UserError(f"--directions must be comma-separated degrees, got {args.directions!r}") from None
+    study = GainStudy(tuple(parse_param(p) for p in args.param), objective=args.objective or "recovery",
+                      zmp=args.zmp, directions=directions, plant=args.plant).validate()
+    _output_folder(out)
+    result, points, best = run_gains(study, out, engine, progress=not args.quiet)
+    unit = {"recovery": "s", "sustained": "N", "zmp_rms": "m"}[study.objective]
+    names = [c for p in study.params for c in p.columns]
+    print(f"gain study ({study.objective} [{unit}], {study.zmp}): {len(points)} gain combinations, "
+          f"{result.ran} runs now, {result.skipped} already done, in {result.wall_s:.0f} s")
+    for pt in points:
+        value = "failed" if pt["objective"] is None else f"{pt['objective']:.4g}"
+        print("  " + ", ".join(f"{n}={pt[n]:.4g}" for n in names) + f": {value}")
+    if best is not None:
+        print("  best: " + ", ".join(f"{n}={best[n]:.4g}" for n in names)
+              + f" ({best['objective']:.4g} {unit})")
+    print(f"  wrote {out}/gains.csv, gains.parquet, gains.json, gains.png")
     return 0
 
 
@@ -356,19 +439,47 @@ def _positive_int(text: str) -> int:
 
 
 def _sweep_parser(sub) -> None:
+    from wbc.controller.zmp_regulation import REGULATORS
     from wbc.scenarios.sweep import GRIDS
+    from wbc.studies.engines import ENGINES
 
-    p = sub.add_parser("sweep", help="push-recovery map over push directions and strengths")
-    p.add_argument("what", choices=("pushes",), help="what to sweep: pushes")
+    p = sub.add_parser("sweep", help="studies: push-recovery map, Monte-Carlo robustness, gain studies")
+    p.add_argument("what", choices=("pushes", "montecarlo", "gains"),
+                   help="pushes (the push map), montecarlo (random plants and pushes) or gains "
+                   "(a ZMP-regulator gain grid)")
+    p.add_argument("--engine", choices=ENGINES, default="local",
+                   help="local (a process pool) or ray (pip install -e '.[ray]')")
+    p.add_argument("--address", default=None,
+                   help="Ray cluster address (auto: the cluster of this node; default: a local Ray)")
     p.add_argument("--grid", choices=tuple(GRIDS), default="coarse",
-                   help="coarse (8 directions, 272 runs), fine (16 directions, 1056 runs) or "
+                   help="pushes: coarse (8 directions, 272 runs), fine (16 directions, 1056 runs) or "
                    "tiny (a smoke test)")
     p.add_argument("--modes", default=None,
-                   help="comma-separated ZMP modes to compare (default: off,damping)")
+                   help="pushes: comma-separated ZMP modes to compare (default: off,damping)")
     p.add_argument("--jobs", type=_positive_int, default=None,
-                   help="processes in parallel (default: the number of CPUs)")
+                   help="processes (local) or Ray CPUs in parallel (default: the number of CPUs)")
+    p.add_argument("--zmp", choices=REGULATORS, default="damping",
+                   help="montecarlo, gains: the ZMP regulator")
+    p.add_argument("--trials", type=_positive_int, default=200, help="montecarlo: number of trials")
+    p.add_argument("--seed", type=int, default=0, help="montecarlo: the study's seed")
+    for flag, default, text in (
+        ("--model-error-range", "0:0.1", "model error fraction"),
+        ("--delay-range", "1:4", "command delay [ticks]"),
+        ("--force-noise-range", "0:0.5", "force noise std [N] added to the plant's"),
+        ("--encoder-noise-range", "0:5e-5", "encoder noise std [rad] added to the plant's"),
+        ("--impulse-range", "0.5:2.5", "push impulse [N s] (a 0.1 s push)"),
+        ("--direction-range", "0:360", "push direction [deg]"),
+    ):
+        p.add_argument(flag, default=default, metavar="LO:HI", help=f"montecarlo: {text}, uniform")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=LO:HI:COUNT",
+                   help="gains: a swept gain of the --zmp regulator (repeatable; a pair as "
+                   "x,y:x,y:COUNT), e.g. kv=0.1:0.6:6")
+    p.add_argument("--objective", choices=("recovery", "sustained", "zmp_rms"), default=None,
+                   help="gains: recovery time after a 1 N s push, largest sustained push "
+                   "(bisection), or ZMP error RMS standing (default: recovery)")
+    p.add_argument("--directions", default="0,90", help="gains: push directions [deg]")
     _plant_arguments(p)
-    p.add_argument("--out", help="output folder (default: out/sweep)")
+    p.add_argument("--out", help="output folder (default: out/sweep, out/montecarlo, out/gains)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=cmd_sweep)
 
