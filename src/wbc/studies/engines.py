@@ -123,9 +123,12 @@ class RayEngine:
                 for ref in ready:
                     row, seconds = ray.get(ref)
                     yield pending.pop(ref), row, seconds
-        finally:
+        finally:  # an interruption cancels the trials still queued or running
             for ref in pending:
-                ray.cancel(ref, force=True)
+                try:
+                    ray.cancel(ref, force=True)
+                except Exception:  # a task that finished meanwhile
+                    pass
 
 
 def make_engine(name: str, jobs: int | None = None, address: str | None = None) -> LocalEngine | RayEngine:
