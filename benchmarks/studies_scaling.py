@@ -45,6 +45,7 @@ def main() -> None:
     parser.add_argument("--grid", choices=("subset", "coarse"), default="subset")
     parser.add_argument("--out", default="out/bench_studies")
     parser.add_argument("--noop", type=int, default=400, help="no-op trials for the overhead")
+    parser.add_argument("--repeat", type=int, default=2, help="interleaved repeats of each engine")
     args = parser.parse_args()
     from dataclasses import replace
 
@@ -69,26 +70,38 @@ def main() -> None:
         res["timings"][name] = entry
         print(name, entry, flush=True)
 
-    load0 = _load()
-    t0 = time.perf_counter()
-    old = run_cases(cases, jobs=2, progress=False)
-    record("old_pool_2", time.perf_counter() - t0)
-    res["timings"]["old_pool_2"]["load1_before"] = round(load0, 2)
-
-    t0 = time.perf_counter()
-    new = run_study(push_study(cases), out / "local2", LocalEngine(2), progress=False)
-    record("study_local_2", time.perf_counter() - t0, trial_s=new.trial_s)
-    res["same_rows_old_new"] = [
-        {k: v for k, v in r.items() if k not in ("trial", "trial_id")} for r in new.rows] == old
-
-    t0 = time.perf_counter()
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    res["ray_init_s"] = round(time.perf_counter() - t0, 2)
     t0 = time.perf_counter()
-    on_ray = run_study(push_study(cases), out / "ray2", RayEngine(), progress=False)
-    record("study_ray_2", time.perf_counter() - t0, trial_s=on_ray.trial_s)
+    run_study(push_study(cases[:2]), None, RayEngine(), progress=False)  # workers up, kernels loaded
+    res["ray_init_and_warm_s"] = round(time.perf_counter() - t0, 2)
+
+    def old_pool(rep: int):
+        return run_cases(cases, jobs=2, progress=False), None
+
+    def study(engine, name: str):
+        def go(rep: int):
+            r = run_study(push_study(cases), out / f"{name}_{rep}", engine, progress=False)
+            return r.rows, r.trial_s
+        return go
+
+    runs = {"old_pool_2": old_pool, "study_local_2": study(LocalEngine(2), "local2"),
+            "study_ray_2": study(RayEngine(), "ray2"), "study_local_1": study(LocalEngine(1), "local1")}
+    walls: dict[str, list[float]] = {k: [] for k in runs}
+    rows: dict[str, list] = {}
+    for rep in range(args.repeat):  # interleaved: the other users' load hits every engine alike
+        for name, go in runs.items():
+            t0 = time.perf_counter()
+            got, trial_s = go(rep)
+            walls[name].append(round(time.perf_counter() - t0, 2))
+            rows[name] = got
+            res["timings"][name] = {"wall_s": walls[name], "load1_now": round(_load(), 2)}
+            if trial_s:
+                res["timings"][name]["trial_s_mean"] = round(sum(trial_s) / len(trial_s), 3)
+            print(name, res["timings"][name], flush=True)
+    strip = [{k: v for k, v in r.items() if k not in ("trial", "trial_id")} for r in rows["study_local_2"]]
+    res["same_rows_old_new"] = strip == rows["old_pool_2"]
     res["same_table_local_ray"] = (
-        (out / "local2" / "pushes.csv").read_text() == (out / "ray2" / "pushes.csv").read_text())
+        (out / "local2_0" / "pushes.csv").read_text() == (out / "ray2_0" / "pushes.csv").read_text())
 
     trials = [Trial(i, {"x": i}) for i in range(args.noop)]
     noop_study = Study("noop", "noop", trials, noop, {"trial": "int", "trial_id": "str", "x": "float"})
@@ -103,16 +116,13 @@ def main() -> None:
     run_study(noop_study, out / "noop_table", LocalEngine(1), progress=False)
     record("noop_table_1", time.perf_counter() - t0)
 
-    t0 = time.perf_counter()
-    one = run_study(push_study(cases), out / "local1", LocalEngine(1), progress=False)
-    record("study_local_1", time.perf_counter() - t0, trial_s=one.trial_s)
-
-    t = res["timings"]
-    res["ratios"] = {
-        "study_local_2 / old_pool_2": round(t["study_local_2"]["wall_s"] / t["old_pool_2"]["wall_s"], 3),
-        "study_ray_2 / study_local_2": round(t["study_ray_2"]["wall_s"] / t["study_local_2"]["wall_s"], 3),
-        "speed-up 2 workers / 1": round(t["study_local_1"]["wall_s"] / t["study_local_2"]["wall_s"], 3),
+    t = {k: min(v) for k, v in walls.items()}  # the least disturbed repeat of each
+    res["ratios (best of repeats)"] = {
+        "study_local_2 / old_pool_2": round(t["study_local_2"] / t["old_pool_2"], 3),
+        "study_ray_2 / study_local_2": round(t["study_ray_2"] / t["study_local_2"], 3),
+        "speed-up 2 workers / 1": round(t["study_local_1"] / t["study_local_2"], 3),
     }
+    t = res["timings"]
     res["per_trial_overhead_ms"] = {
         name: round(1000 * t[f"noop_{name}"]["wall_s"] / args.noop, 2)
         for name in ("ray_2", "local_2", "table_1")}

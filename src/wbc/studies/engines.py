@@ -32,6 +32,13 @@ def _timed(run: Run, trial: Trial) -> tuple[dict[str, Any], float]:
     return row, time.perf_counter() - t0
 
 
+def _worker_init() -> None:
+    """A pool worker leaves Ctrl-C to the parent (which stops the study cleanly)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _one_thread() -> None:
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")  # one process per core, no nested threads
@@ -65,14 +72,15 @@ class LocalEngine:
 
         _one_thread()
         ctx = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(trials)), mp_context=ctx)
+        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(trials)), mp_context=ctx,
+                                   initializer=_worker_init)
         try:
             futures = {pool.submit(_timed, run, t): t for t in trials}
             for future in as_completed(futures):
                 row, seconds = future.result()
                 yield futures[future], row, seconds
-        finally:  # an interruption (Ctrl-C, an error) drops the trials not yet started
-            pool.shutdown(wait=True, cancel_futures=True)
+        finally:  # an interruption (Ctrl-C, an error) drops the trials not yet finished
+            pool.shutdown(wait=False, cancel_futures=True)
 
 
 class RayEngine:
