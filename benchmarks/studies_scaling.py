@@ -5,7 +5,7 @@ and each engine's per-trial overhead (trials that do nothing).
     python benchmarks/studies_scaling.py [--grid subset|coarse] [--out out/bench_studies]
 
 Writes ``studies_scaling.json`` (and prints it). ``subset``: the coarse grid's 8 directions ×
-impulses 1, 2, 3, 4 N·s, damping only (32 runs of 3.6 s simulated).
+impulses 1 and 3 N·s, damping only (16 runs of 3.6 s simulated).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def _grid(name: str):
 
     if name == "coarse":
         return GRIDS["coarse"]
-    return replace(GRIDS["coarse"], impulses=(1.0, 2.0, 3.0, 4.0), forces=(), modes=("damping",))
+    return replace(GRIDS["coarse"], impulses=(1.0, 3.0), forces=(), modes=("damping",))
 
 
 def _load() -> float:
@@ -81,7 +81,7 @@ def main() -> None:
     def study(engine, name: str):
         def go(rep: int):
             r = run_study(push_study(cases), out / f"{name}_{rep}", engine, progress=False)
-            return r.rows, r.trial_s
+            return r.rows, (r.trial_s, r.trial_cpu_s)
         return go
 
     runs = {"old_pool_2": old_pool, "study_local_2": study(LocalEngine(2), "local2"),
@@ -96,7 +96,9 @@ def main() -> None:
             rows[name] = got
             res["timings"][name] = {"wall_s": walls[name], "load1_now": round(_load(), 2)}
             if trial_s:
-                res["timings"][name]["trial_s_mean"] = round(sum(trial_s) / len(trial_s), 3)
+                wall, cpu = trial_s
+                res["timings"][name]["trial_s_mean"] = round(sum(wall) / len(wall), 3)
+                res["timings"][name]["trial_cpu_s_mean"] = round(sum(cpu) / len(cpu), 3)
             print(name, res["timings"][name], flush=True)
     strip = [{k: v for k, v in r.items() if k not in ("trial", "trial_id")} for r in rows["study_local_2"]]
     res["same_rows_old_new"] = strip == rows["old_pool_2"]

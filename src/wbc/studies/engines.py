@@ -1,7 +1,7 @@
 """Where a study's trials run: a local process pool (`LocalEngine`) or a Ray cluster (`RayEngine`).
 
-Both take a module-level function ``run(trial) -> row`` and yield ``(trial, row, seconds)`` as
-trials finish (in any order); the rows themselves depend only on the trials.
+Both take a module-level function ``run(trial) -> row`` and yield ``(trial, row, wall_s, cpu_s)``
+as trials finish (in any order); the rows themselves depend only on the trials.
 """
 
 from __future__ import annotations
@@ -19,17 +19,18 @@ __all__ = ["ENGINES", "EngineError", "LocalEngine", "RayEngine", "make_engine"]
 ENGINES = ("local", "ray")
 
 Run = Callable[[Trial], dict[str, Any]]
-Finished = tuple[Trial, dict[str, Any], float]
+Finished = tuple[Trial, dict[str, Any], float, float]
 
 
 class EngineError(WbcError):
     """An engine that cannot start: bad number of workers, Ray missing or unreachable."""
 
 
-def _timed(run: Run, trial: Trial) -> tuple[dict[str, Any], float]:
-    t0 = time.perf_counter()
+def _timed(run: Run, trial: Trial) -> tuple[dict[str, Any], float, float]:
+    """The row, the wall time [s] and the CPU time [s] of the worker's process for one trial."""
+    t0, c0 = time.perf_counter(), time.process_time()
     row = run(trial)
-    return row, time.perf_counter() - t0
+    return row, time.perf_counter() - t0, time.process_time() - c0
 
 
 def _worker_init() -> None:
@@ -64,8 +65,7 @@ class LocalEngine:
     def run(self, run: Run, trials: Sequence[Trial]) -> Iterator[Finished]:
         if self.workers == 1 or len(trials) <= 1:
             for trial in trials:
-                row, seconds = _timed(run, trial)
-                yield trial, row, seconds
+                yield trial, *_timed(run, trial)
             return
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -77,8 +77,7 @@ class LocalEngine:
         try:
             futures = {pool.submit(_timed, run, t): t for t in trials}
             for future in as_completed(futures):
-                row, seconds = future.result()
-                yield futures[future], row, seconds
+                yield futures[future], *future.result()
         finally:  # an interruption (Ctrl-C, an error) drops the trials not yet finished
             pool.shutdown(wait=False, cancel_futures=True)
 
@@ -129,8 +128,7 @@ class RayEngine:
                     pending[task.remote(run_ref, trial)] = trial
                 ready, _ = ray.wait(list(pending), num_returns=1)
                 for ref in ready:
-                    row, seconds = ray.get(ref)
-                    yield pending.pop(ref), row, seconds
+                    yield pending.pop(ref), *ray.get(ref)
         finally:  # an interruption cancels the trials still queued or running
             for ref in pending:
                 try:

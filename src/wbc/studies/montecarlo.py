@@ -229,7 +229,8 @@ def run_monte_carlo(
     summary = summarize(result.rows)
     summary.update(settings=asdict(mc), engine=result.engine, workers=result.workers,
                    wall_s=result.wall_s, ran_now=result.ran, resumed=result.skipped,
-                   trial_s_mean=float(np.mean(result.trial_s)) if result.trial_s else None)
+                   trial_s_mean=float(np.mean(result.trial_s)) if result.trial_s else None,
+                   trial_cpu_s_mean=float(np.mean(result.trial_cpu_s)) if result.trial_cpu_s else None)
     out.mkdir(parents=True, exist_ok=True)
     (out / "montecarlo.json").write_text(json.dumps(summary, indent=2) + "\n")
     save_predictors(result.rows, DRAWN, out / "montecarlo.png")

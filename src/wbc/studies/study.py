@@ -40,7 +40,8 @@ class Study:
 
 @dataclass
 class StudyResult:
-    """The rows of the whole study in trial order; how many ran now, how many were already done."""
+    """The rows of the whole study in trial order; how many ran now, how many were already done;
+    the wall and CPU time [s] of each trial run now (in the order they finished)."""
 
     rows: list[dict[str, Any]]
     ran: int
@@ -49,6 +50,7 @@ class StudyResult:
     engine: str
     workers: int
     trial_s: list[float] = field(default_factory=list)
+    trial_cpu_s: list[float] = field(default_factory=list)
 
 
 class _Bar:
@@ -141,16 +143,18 @@ def run_study(
         announce_compile()
     bar = _Bar(f"{study.name}", len(todo), skipped, progress and bool(todo))
     seconds: list[float] = []
+    cpu: list[float] = []
     t0 = time.perf_counter()
     bar.update(0)
     try:
-        for trial, row, s in engine.run(study.run, todo):
+        for trial, row, s, c in engine.run(study.run, todo):
             full = {"trial": trial.index, "trial_id": trial.id, **row}
             if table is not None:
                 table.append(full)
             else:
                 rows.append(full)
             seconds.append(s)
+            cpu.append(c)
             bar.update(len(seconds))
     finally:
         bar.close()
@@ -162,4 +166,4 @@ def run_study(
         rows = [r for r in table.finish() if r["trial_id"] in wanted]
     else:
         rows.sort(key=lambda r: r["trial"])
-    return StudyResult(rows, len(seconds), skipped, wall, engine.name, engine.workers, seconds)
+    return StudyResult(rows, len(seconds), skipped, wall, engine.name, engine.workers, seconds, cpu)
