@@ -208,7 +208,8 @@ def summarize(rows: list[dict[str, Any]], worst: int = 5) -> dict[str, Any]:
         "trials": n, "passed": passed, "pass_rate": passed / n if n else float("nan"),
         "wilson95": [lo, hi],
         "failures": {"fell": sum(bool(r["fell"]) for r in rows),
-                     "safe_state": sum(r["safe_state_s"] is not None for r in rows),
+                     "safe_state_without_fall": sum(r["safe_state_s"] is not None and not r["fell"]
+                                                    for r in rows),
                      "oscillating": sum(bool(r["oscillating"]) for r in rows)},
         "worst": [{k: r[k] for k in ("trial", "survived", "fell", "fall_time_s", "safe_state_s",
                                      "oscillating", "peak_zmp_err_m", "push_impulse",
@@ -243,7 +244,8 @@ def format_summary(summary: dict[str, Any]) -> str:
     f = summary["failures"]
     lines = [f"Monte-Carlo: {summary['passed']}/{summary['trials']} trials survived, pass rate "
              f"{100 * summary['pass_rate']:.1f} % (95 % Wilson interval {100 * lo:.1f}-{100 * hi:.1f} %); "
-             f"failures: {f['fell']} fell, {f['safe_state']} safe state, {f['oscillating']} oscillating",
+             f"failures: {f['fell']} fell, {f['safe_state_without_fall']} safe state without a fall, "
+             f"{f['oscillating']} oscillating (a limit cycle)",
              "  worst trials (replay with the command):"]
     for w in summary["worst"]:
         outcome = ("survived" if w["survived"] else
