@@ -247,7 +247,7 @@ def _sweep_gains(args: argparse.Namespace, engine: Any, out: Any) -> int:
     unit = {"recovery": "s", "sustained": "N", "zmp_rms": "m"}[study.objective]
     names = [c for p in study.params for c in p.columns]
     print(f"gain study ({study.objective} [{unit}], {study.zmp}): {len(points)} gain combinations, "
-          f"{result.ran} runs now, {result.skipped} already done, in {result.wall_s:.0f} s")
+          f"{result.ran} trials run now, {result.skipped} already done, in {result.wall_s:.0f} s")
     for pt in points:
         value = "failed" if pt["objective"] is None else f"{pt['objective']:.4g}"
         print("  " + ", ".join(f"{n}={pt[n]:.4g}" for n in names) + f": {value}")
