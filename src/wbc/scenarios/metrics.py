@@ -164,9 +164,9 @@ def oscillation(
     either foot's ZMP std (x or y) > `OSCILLATION_ZMP_STD` or the load difference's std > that
     of a sine of `OSCILLATION_LOAD_PTP` × weight peak to peak, counting only a signal that
     swings back and forth (`OSCILLATION_MIN_SWINGS`; a drift, a weight shift or a slow return
-    does not); sustained when the window's second half rocks and has not decayed below `OSCILLATION_DECAY` of the
-    first half's excess (a dying transient is no limit cycle; a growing one is). A window
-    shorter than `OSCILLATION_MIN_WINDOW` is not judged (False).
+    does not); sustained when the window's second half rocks and has not decayed below
+    `OSCILLATION_DECAY` of the first half's excess (a dying transient is no limit cycle; a
+    growing one is). A window shorter than `OSCILLATION_MIN_WINDOW` is not judged (False).
     """
     t = np.asarray(t, dtype=float)
     nan2 = (float("nan"), float("nan"))
