@@ -19,7 +19,7 @@ LAYERS = {
     "tasks": 3,
     "controller": 4, "sim": 4,
     "scenarios": 5,
-    "bench": 6, "cli": 7,
+    "bench": 6, "studies": 6, "cli": 7,
 }
 
 

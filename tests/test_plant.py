@@ -11,13 +11,14 @@ import numpy as np
 import pytest
 import yaml
 
-from wbc.cli import format_summary, main
+from wbc.cli import main
 from wbc.exceptions import ModelError
 from wbc.model.robot import ASSETS, load_robot
 from wbc.scenarios import Scenario, ScenarioError, run_scenario
 from wbc.scenarios.scenario import DEFAULT_PLANT
 from wbc.scenarios.soak import run_soak
-from wbc.scenarios.sweep import SweepError, SweepGrid, sweep_pushes
+from wbc.scenarios.summary import format_summary
+from wbc.scenarios.sweep import SweepError, SweepGrid
 from wbc.sim.faults import FaultyRobot, parse_fault
 from wbc.sim.mujoco_backend import MujocoRobot, build_scene
 from wbc.sim.plant import (
@@ -27,6 +28,7 @@ from wbc.sim.plant import (
     PlantProfile,
     lag_gain,
 )
+from wbc.studies.pushes import sweep_pushes
 
 KNEE = "l_knee"
 

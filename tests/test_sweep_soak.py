@@ -16,9 +16,9 @@ from wbc.scenarios.sweep import (
     largest_survived,
     read_table,
     run_cases,
-    sweep_pushes,
     write_table,
 )
+from wbc.studies.pushes import sweep_pushes
 
 
 def _row(d, kind, strength, zmp, fell):

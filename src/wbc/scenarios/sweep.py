@@ -2,10 +2,11 @@
 
 Short pushes last 0.1 s and are graded by their impulse [N·s]; sustained ones last 1.5 s and are
 graded by their force [N]. Every push is run with and without ZMP regulation (``off`` and the
-default ``damping``), each run in its own process (`concurrent.futures.ProcessPoolExecutor`).
-`sweep_pushes` writes ``pushes.csv`` (one row per run: direction, duration, force, impulse, zmp
-mode, fell — a fall or the supervisor's safe state —, recovery time, peak ZMP error; also as
-``pushes.parquet``; the runs are a `wbc.studies` study, so a rerun resumes),
+default ``damping``). This module holds the grid, the cases and their tables;
+`wbc.studies.pushes.sweep_pushes` runs them as a study and writes ``pushes.csv`` (one row per
+run: direction, duration, force, impulse, zmp mode, fell — a fall or the supervisor's safe
+state —, recovery time, peak ZMP error; also as ``pushes.parquet``; the runs are a
+`wbc.studies` study, so a rerun resumes),
 ``push_map.png`` (polar plots of the largest push survived per direction, one curve per ZMP
 mode) and ``sweep.json`` (the grid and the largest
 pushes survived).
@@ -17,14 +18,13 @@ it *and every smaller one* were survived (a fall at a smaller strength caps it).
 from __future__ import annotations
 
 import csv
-import json
 import math
 import os
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +39,6 @@ __all__ = [
     "SweepGrid",
     "largest_survived",
     "run_case",
-    "sweep_pushes",
 ]
 
 
@@ -225,7 +224,8 @@ def _clock(seconds: float) -> str:
     return f"{m}m{s:02d}s" if m else f"{s}s"
 
 
-def _jobs(jobs: int | None) -> int:
+def worker_count(jobs: int | None) -> int:
+    """The number of worker processes for ``jobs`` (None: the CPUs); raises `SweepError`."""
     if jobs is None:
         return os.cpu_count() or 1
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1 or jobs > 1024:
@@ -240,7 +240,7 @@ def run_cases(
     run: Callable[[PushCase], dict[str, Any]] = run_case,
 ) -> list[dict[str, Any]]:
     """Run ``cases`` over ``jobs`` processes (1: in this process); rows in the order of cases."""
-    jobs = _jobs(jobs)
+    jobs = worker_count(jobs)
     bar = _Progress(len(cases), progress)
     rows: list[dict[str, Any] | None] = [None] * len(cases)
     bar.update(0)
@@ -317,81 +317,6 @@ class SweepResult:
     grid: SweepGrid
     largest: dict[str, dict[str, dict[float, float]]] = field(default_factory=dict)
     wall_s: float = 0.0
-
-
-def sweep_pushes(
-    grid: SweepGrid | str = "coarse",
-    out: Path | None = None,
-    *,
-    jobs: int | None = None,
-    progress: bool = True,
-    plant: str | None = None,
-    command_delay: int | None = None,
-    model_error: float | None = None,
-    engine: Any = None,
-) -> SweepResult:
-    """Run the push-recovery sweep; write ``pushes.csv``/``.parquet``, ``push_map.png``,
-    ``sweep.json``.
-
-    ``plant`` (None: the scenarios' `DEFAULT_PLANT`), ``command_delay`` and ``model_error``: the
-    simulated plant of every run, as in `wbc.scenarios.scenario.Scenario`. The runs are the
-    trials of a `wbc.studies` study on ``engine`` (default: a local pool of ``jobs``
-    processes); with ``out``, each row is appended as it finishes and a rerun resumes."""
-    from dataclasses import replace
-
-    from wbc.model import load_robot
-    from wbc.scenarios.scenario import DEFAULT_PLANT, Scenario, ScenarioError
-
-    if isinstance(grid, str):
-        if grid not in GRIDS:
-            raise SweepError(f"unknown grid {grid!r}; choose one of {', '.join(GRIDS)}")
-        grid = GRIDS[grid]
-    grid.validate()
-    jobs = _jobs(jobs)
-    plant = DEFAULT_PLANT if plant is None else plant
-    try:  # a bad plant fails now, not in every worker
-        probe = Scenario("stand", plant=plant, command_delay=command_delay, model_error=model_error)
-        profile = probe.validate().plant_profile(load_robot(probe.robot))
-    except ScenarioError as exc:
-        raise SweepError(str(exc)) from None
-    cases = [replace(c, plant=plant, command_delay=command_delay, model_error=model_error)
-             for c in grid.cases()]
-    from wbc.studies import LocalEngine, run_study
-    from wbc.studies.pushes import push_study
-
-    study = push_study(cases, {"grid": asdict(grid), "plant": plant, "command_delay": command_delay,
-                               "model_error": model_error})
-    engine = LocalEngine(jobs) if engine is None else engine
-    done = run_study(study, out, engine, progress=progress)
-    rows = done.rows
-    result = SweepResult(rows, grid, wall_s=done.wall_s)
-    for kind in ("short", "sustained"):
-        result.largest[kind] = {m: largest_survived(rows, kind, m) for m in grid.modes}
-    if out is not None:
-        from wbc.plots.robustness import save_push_map
-
-        out.mkdir(parents=True, exist_ok=True)
-        save_push_map(result.largest, out / "push_map.png", grid.short_duration,
-                      grid.sustained_duration)
-        info = {
-            "grid": asdict(grid),
-            "plant": {**profile.as_dict(), "name": plant},
-            "runs": len(rows),
-            "ran_now": done.ran,
-            "resumed": done.skipped,
-            "engine": done.engine,
-            "jobs": done.workers,
-            "wall_s": result.wall_s,
-            "limit_violations": sum(r["limit_violations"] for r in rows),
-            "largest_short_impulse_ns": _json_keys(result.largest["short"]),
-            "largest_sustained_force_n": _json_keys(result.largest["sustained"]),
-        }
-        (out / "sweep.json").write_text(json.dumps(info, indent=2) + "\n")
-    return result
-
-
-def _json_keys(d: dict[str, dict[float, float]]) -> dict[str, dict[str, float]]:
-    return {m: {f"{k:g}": v for k, v in per.items()} for m, per in d.items()}
 
 
 def format_largest(result: SweepResult) -> str:

@@ -137,8 +137,8 @@ class MonteCarlo:
 def _realised(p: dict[str, Any]) -> dict[str, float]:
     """The model and bias errors trial ``p`` applies (the plant's own draws, `wbc.sim.plant`)."""
     from wbc.model import load_robot
-    from wbc.sim.mujoco_backend import _side_pads, build_scene
     from wbc.sim.plant import force_bias, perturb_bodies
+    from wbc.sim.scene import build_scene, side_pads
 
     scenario = push_scenario(p)
     robot = load_robot(scenario.robot)
@@ -152,7 +152,7 @@ def _realised(p: dict[str, Any]) -> dict[str, float]:
         shifts = np.array([np.linalg.norm(c["com_shift_m"]) for c in changes])
         out["mass_error"] = float(np.sum(masses * (factors - 1.0)) / np.sum(masses))
         out["com_shift_rms_m"] = float(np.sqrt(np.sum(masses * shifts**2) / np.sum(masses)))
-    n = sum(len(_side_pads(robot, side)) for side in ("left", "right"))
+    n = sum(len(side_pads(robot, side)) for side in ("left", "right"))
     bias = force_bias(profile.force_bias_std, n, scenario.seed)
     out["force_bias_rms_n"] = float(np.sqrt(np.mean(bias**2))) if n else 0.0
     return out
