@@ -20,7 +20,12 @@ class EncoderPlausibility:
     `FaultLog`. `update(t, q)` returns the joint vector to give the controller (an internal
     buffer). filter_hz [Hz]: the low-pass of noisy readings, None for none (noise is still
     detected and reported). jit: the per-tick arithmetic in compiled calls (``wbc.kernels``;
-    None: when numba is available), bit for bit the NumPy path's.
+    None: when numba is available), bit for bit the NumPy path's. noise_threshold [rad]: 8e-5
+    sits between what the default ZMP damping stands and what shakes it, measured on the default
+    HOAP-3 plant (extra white encoder noise of 5e-5 rad: stands, recovers from 1 N·s in 0.3 s;
+    1e-4 rad: the weight jitters ±8 N between the feet, a limit cycle by the run's criterion),
+    and above what the plant's own 1/209° quantisation reads as (never reported standing or
+    squatting); noise_clear: half of it.
     """
 
     def __init__(
@@ -33,8 +38,8 @@ class EncoderPlausibility:
         speed_factor: float = 1.5,
         margin: float = 0.01,
         noise_sigmas: float = 6.0,
-        noise_threshold: float = 5e-4,
-        noise_clear: float = 2.5e-4,
+        noise_threshold: float = 8e-5,
+        noise_clear: float = 4e-5,
         noise_tau: float = 0.2,
         filter_hz: float | None = 30.0,
         recover_time: float = 1.0,
