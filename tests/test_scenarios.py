@@ -101,6 +101,19 @@ def test_heavy_encoder_noise_fades_the_regulator_and_the_robot_recovers():
     assert summary["zmp_recovery_time_s"] is not None and summary["zmp_recovery_time_s"] < 2.0
 
 
+def test_encoder_noise_beyond_what_the_damping_stands_is_caught():
+    """1e-4 rad of extra encoder noise would make the default damping shake the weight between
+    the feet (docs/balance.md); the supervisor's detection (8e-5 rad) fades it out first, so
+    the run survives without a limit cycle, recovering like the unregulated robot."""
+    s = run_scenario(Scenario("stand", duration=4.0, encoder_noise=1e-4,
+                              push=Push(10.0, 0.0, 1.5, 0.1)), None, progress=False)
+    assert "encoder_noise" in s["fault_kinds"]
+    assert s["survived"] and not s["oscillating"]
+    raw = run_scenario(Scenario("stand", duration=4.0, encoder_noise=1e-4), None,
+                       progress=False, checks=False)
+    assert raw["oscillating"]  # without the checks: the weight jitters between the feet
+
+
 def test_encoder_quantisation_does_not_shake_the_standing_robot():
     """The default plant: HOAP-3's encoder quantisation (1/209°), force noise, lag and bias, a
     2-tick command delay, 5 % model error; supervisor on. The quantisation stays below the
