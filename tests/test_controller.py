@@ -85,15 +85,18 @@ def front_forces(total: float = 40.0, shift: float = 0.01):
 
 # ----- construction and bad input --------------------------------------------------------
 def test_paper_stack_is_feet_com_joint_limits(robot):
-    # the default stack adds the upper-body posture and the pelvis orientation between the
-    # paper's tasks 2 and 3 (docs/experiments.md: without them the squat drifts); posture=False
-    # is the paper's bare three-task stack
+    # the default stack adds the pelvis orientation and the upper-body postures (trunk, arms)
+    # between the paper's tasks 2 and 3 (docs/experiments.md: without them the squat drifts);
+    # posture=False is the paper's bare three-task stack
     ctrl = default_stack(robot)
-    assert [t.name for t in ctrl.tasks] == ["feet", "com", "upper_body", "pelvis", "joint_limits"]
+    assert [t.name for t in ctrl.tasks] == ["feet", "com", "pelvis", "trunk", "arms",
+                                            "joint_limits"]
     bare = default_stack(robot, StackConfig(posture=False))
     assert [t.name for t in bare.tasks] == ["feet", "com", "joint_limits"]
-    assert "waist_pitch" in ctrl.task("upper_body").joints
-    assert not any("knee" in j for j in ctrl.task("upper_body").joints)
+    assert ctrl.task("trunk").joints == ("waist_pitch", "neck_yaw", "neck_pitch", "neck_roll")
+    arms = ctrl.task("arms").joints
+    assert len(arms) == 12 and "l_elbow" in arms and "r_gripper" in arms
+    assert not any(k in j for j in arms for k in ("hip", "knee", "ankle"))
     assert isinstance(ctrl.tasks[0], RelativeFootPoseTask)
     assert isinstance(ctrl.task("com").regulator, DelayRobustDamping)
     assert isinstance(default_stack(robot, zmp="paper").task("com").regulator, PaperPD)
@@ -485,7 +488,7 @@ def test_default_stack_holds_the_waist_on_its_stop_without_a_range_lock(robot, b
     ctrl.reset(q)
     com = ctrl.task("com")
     com.reference = SquatReference(com.desired, 0.03, 0.25)
-    assert ctrl.task("upper_body").desired[0] == robot.lower[w]
+    assert ctrl.task("trunk").desired[0] == robot.lower[w]
     for k in range(300):
         q_ref = ctrl.step(k * DT, q)
         assert ctrl.info.range_locked == 0

@@ -489,7 +489,7 @@ def test_frame_buffers_stay_current_over_updates(robot, random_postures, name):
 
 def test_unknown_frame_raises_alike_on_both_paths(robot):
     """A frame task whose frame is unknown at a tick (renamed after the reset) raises on the
-    compiled path as on the NumPy one, with the feet and posture errors of that tick computed
+    compiled path as on the NumPy one, with the feet and CoM errors of that tick computed
     before it."""
     results = []
     for jit in (True, False):
@@ -500,7 +500,7 @@ def test_unknown_frame_raises_alike_on_both_paths(robot):
             ctrl.task("pelvis").frame = "no_such_frame"
             with pytest.raises(FrameNotFound):
                 ctrl.step(0.0, q + 0.01)
-            results.append((ctrl.task("feet").error.copy(), ctrl.task("upper_body").error.copy()))
+            results.append((ctrl.task("feet").error.copy(), ctrl.task("com").error.copy()))
     for a, b in zip(*results, strict=True):
         np.testing.assert_allclose(a, b, atol=TOL, rtol=0)
     assert np.abs(results[0][1]).max() > 0.0

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -23,12 +24,14 @@ import numpy as np
 from wbc import kernels
 from wbc.controller import compiled
 from wbc.controller.sag import SagCompensation
+from wbc.controller.shadow import shadowing
 from wbc.exceptions import InvalidConfiguration, SensorError, SolverError, TaskDefinitionError
 from wbc.model.kinematics import Kinematics
 from wbc.model.robot import SIDES, RobotModel
 from wbc.sensing.zmp import ZmpEstimator, ZmpMeasurement
 from wbc.solver.recursive import RecursiveSolver, StackLevel
 from wbc.tasks.joint_limits import JointLimitTask
+from wbc.tasks.posture import PostureTask
 from wbc.tasks.regulator import RegulatorGate
 from wbc.tasks.task import Task, TickContext
 
@@ -170,13 +173,54 @@ class WholeBodyController:
             self._blend_duration = duration
         self._tasks = new
 
+    def _kinematics(self) -> Kinematics:
+        """The kinematics of the last tick (before the first: at the robot's posture)."""
+        if not self._started:
+            self.kin.update(self.robot.posture())
+        return self.kin
+
+    def _default_index(self, task: Task) -> int:
+        """Just above the lowest-priority posture task whose joints ``task`` moves (a hand
+        task above its arm's posture: it takes the joints that posture held), else just above
+        the joint-limit task."""
+        tasks = self._tasks
+        J = task.jacobian(self._kinematics())
+        for i in range(len(tasks) - 1, -1, -1):
+            posture = tasks[i]
+            if isinstance(posture, PostureTask) and (
+                    J is None or np.abs(J[:, posture.index]).max() > 1e-9):
+                return i
+        return len(tasks) - 1 if tasks and isinstance(tasks[-1], JointLimitTask) else len(tasks)
+
+    def shadowed_by(self, name: str) -> tuple[str, ...] | None:
+        """The higher tasks that leave the task ``name`` no direction to act in (its
+        projected Jacobian ``J P`` ≈ 0 at the last tick's posture), None if it can act."""
+        task = self.task(name)
+        kin = self._kinematics()
+        i = self._tasks.index(task)
+        higher = [(t.name, t.jacobian(kin)) for t in self._tasks[:i]]
+        shadowed, takers = shadowing(task.jacobian(kin), higher, self.robot.n)
+        return takers if shadowed else None
+
     def add_task(self, task: Task, index: int | None = None, blend_time: float | None = None) -> None:
-        """Insert a task at priority ``index`` (default: just above the joint-limit task)."""
+        """Insert a task at priority ``index``, blended in over ``blend_time`` [s].
+
+        Default index: just above the lowest posture task whose joints the task moves (in the
+        default stack a hand task goes above its arm's posture, below the feet, CoM, pelvis
+        and the other postures), else just above the joint-limit task. A task the higher
+        ones leave nothing to move (`shadowed_by`) is added with a warning naming them.
+        """
         new = list(self._tasks)
         if index is None:
-            index = len(new) - 1 if new and isinstance(new[-1], JointLimitTask) else len(new)
+            index = self._default_index(task)
         new.insert(index, task)
         self._change_stack(new, blend_time)
+        takers = self.shadowed_by(task.name)
+        if takers is not None:
+            warnings.warn(
+                f"task {task.name!r} is shadowed: the higher-priority task(s) "
+                f"{', '.join(takers) or '(none: its Jacobian is zero)'} leave it no joint "
+                "motion to act with", stacklevel=2)
 
     def remove_task(self, name: str, blend_time: float | None = None) -> Task:
         """Remove the task of that name, blending it out; returns it."""
@@ -418,6 +462,14 @@ class WholeBodyController:
         self._q_ref_prev[:] = q_ref
 
     def status(self) -> str:
-        """One line per task: priority, name, dimension, error norm and unit."""
-        lines = [f"{i}: {task.status()}" for i, task in enumerate(self._tasks)]
+        """One line per task: priority, name, dimension, error norm and unit, and
+        ``shadowed by ...`` for a task that cannot act (`shadowed_by`)."""
+        width = max(18, *(len(t.name) for t in self._tasks))
+        lines = []
+        for i, task in enumerate(self._tasks):
+            line = f"{i}: {task.status(width)}"
+            takers = self.shadowed_by(task.name)
+            if takers is not None:
+                line += f"  shadowed by {', '.join(takers) or '(zero Jacobian)'}"
+            lines.append(line)
         return "\n".join(lines)

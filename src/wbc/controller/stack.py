@@ -32,6 +32,19 @@ def upper_body_joints(robot: RobotModel) -> tuple[str, ...]:
     return tuple(j for j in robot.joint_names if not any(k in j for k in LEG_JOINT_KEYS))
 
 
+def limb_postures(robot: RobotModel) -> dict[str, tuple[str, ...]]:
+    """The upper-body joints in two posture groups, in the default stack's order: ``trunk``
+    (waist, neck: no side prefix) and ``arms`` (``l_``, ``r_``: both arms in one task, so
+    that the posture one hand task leaves unmet is not traded against large motions of the
+    other arm through the CoM); empty groups left out."""
+    joints = upper_body_joints(robot)
+    limbs = {
+        "trunk": tuple(j for j in joints if not j.startswith(("l_", "r_"))),
+        "arms": tuple(j for j in joints if j.startswith(("l_", "r_"))),
+    }
+    return {name: limb for name, limb in limbs.items() if limb}
+
+
 @dataclass(frozen=True)
 class StackConfig:
     """What the default stack adds to the paper's three tasks, one field per addition
@@ -41,9 +54,13 @@ class StackConfig:
       their posture at ``reset``: the paper's "tasks between 2 and 3". With ``q_ref = q + Δq``
       a direction no task constrains has no servo stiffness, and the minimum-norm CoM solution
       leans on the trunk and arms, so a squat drifts and drives the ankles to their stops.
+      Two posture tasks (``limb_postures``: trunk, arms), so that a task added later (a
+      hand) goes above the arms' posture and takes the joints it needs from it
+      (`WholeBodyController.add_task`), while the trunk stays held.
     - ``pelvis_frame`` (None: none), ``pelvis_gain``: hold that frame's orientation (with
-      ``posture`` only). The CoM then moves with the legs, every joint is determined by the
-      stack and the joint-limit task has no null space left on HOAP-3.
+      ``posture`` only), just below the CoM and above the postures (so above any hand task).
+      The CoM then moves with the legs, every joint is determined by the stack and the
+      joint-limit task has no null space left on HOAP-3.
     - ``sag_compensation``: ``"model"`` (or True) adds the static servo sag to ``q_ref`` with
       the weight distributed from the kinematics, ``"measured"`` with the sole sensors'
       normal forces, False/None not at all (``wbc.controller.sag``; needs the robot's
@@ -99,9 +116,10 @@ def default_stack(
     beta: float = 1e-3,
     zmp_gains: dict[str, float] | None = None,
 ) -> WholeBodyController:
-    """Feet relative pose ≻ CoM with ZMP regulation ≻ [upper-body posture ≻ pelvis
-    orientation] ≻ joint-limit avoidance, with the additions of ``config`` (None: the default
-    `StackConfig`).
+    """Feet relative pose ≻ CoM with ZMP regulation ≻ [pelvis orientation ≻ trunk posture ≻
+    arms posture] ≻ joint-limit avoidance, with the additions of ``config`` (None: the
+    default `StackConfig`). Every joint is determined; ``add_task`` puts a hand task above
+    the arms' posture.
 
     ``zmp``: a regulator mode (``"off"``, ``"paper"``, ``"damping"``, with ``zmp_gains``) or a
     regulator object (`wbc.controller.zmp_regulation.make_regulator`). ``feet_gain``,
@@ -114,12 +132,12 @@ def default_stack(
         ComTask(gain=com_gain, regulator=regulator, lead=cfg.com_lead,
                 align_to_support=cfg.align_to_support),
     ]
-    if cfg.posture:
-        tasks.append(PostureTask(robot, upper_body_joints(robot), gain=cfg.posture_gain,
-                                 name="upper_body"))
     if cfg.posture and cfg.pelvis_frame is not None:
         tasks.append(FrameTask(cfg.pelvis_frame, "orientation", gain=cfg.pelvis_gain,
                                name="pelvis"))
+    if cfg.posture:
+        tasks += [PostureTask(robot, joints, gain=cfg.posture_gain, name=name)
+                  for name, joints in limb_postures(robot).items()]
     tasks.append(JointLimitTask(robot, beta=beta))
     sag = None
     if cfg.sag_compensation and robot.servo_stiffness is not None:

@@ -137,6 +137,9 @@ class ComTask(Task):
         self._align_applied[:] = shift
         self._align_done = s >= 1.0
 
+    def jacobian(self, kin: Kinematics) -> np.ndarray:
+        return kin.com_jacobian()
+
     def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[np.ndarray, np.ndarray]:
         jit = kin.jit
         if self.reference is not None:

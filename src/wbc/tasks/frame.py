@@ -65,6 +65,9 @@ class FrameTask(Task):
         if self.R_desired is None:
             self.R_desired = R.copy()
 
+    def jacobian(self, kin: Kinematics) -> np.ndarray:
+        return kin.frame_jacobian(self.frame)[self.rows]
+
     def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[np.ndarray, np.ndarray]:
         if self.p_desired is None or self.R_desired is None:
             self.reset(kin)

@@ -59,6 +59,9 @@ class JointLimitTask(Task):
         """``U(q)`` over the task's joints."""
         return float(np.sum(self._scale * 0.5 * (q - self.q_med) ** 2))
 
+    def jacobian(self, kin: Kinematics) -> None:
+        return None
+
     def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[None, np.ndarray]:
         if kin.jit:  # the same arithmetic in one compiled call
             compiled.joint_limit_error(kin.q, self.q_med, -self._beta, self._scale, self.error)

@@ -34,8 +34,8 @@ class PostureTask(Task):
         super().__init__(name, len(names), gain)
         self.joints = names
         self.index = np.array([robot.joint_index(j) for j in names], dtype=int)
-        self.jacobian = np.zeros((len(names), robot.n))
-        self.jacobian[np.arange(len(names)), self.index] = 1.0
+        self.jacobian_rows = np.zeros((len(names), robot.n))
+        self.jacobian_rows[np.arange(len(names)), self.index] = 1.0
         self.desired: np.ndarray | None = None
         self._lower = robot.lower[self.index].copy()
         self._upper = robot.upper[self.index].copy()
@@ -48,12 +48,15 @@ class PostureTask(Task):
         if self.desired is None:
             self.set_target(np.clip(kin.q[self.index], self._lower, self._upper))
 
+    def jacobian(self, kin: Kinematics) -> np.ndarray:
+        return self.jacobian_rows
+
     def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[np.ndarray, np.ndarray]:
         if self.desired is None:
             self.reset(kin)
         if kin.jit:  # the same arithmetic in one compiled call
             compiled.posture_error(self.desired, kin.q, self.index, self._gain, self.error, self._e)
-            return self.jacobian, self._e
+            return self.jacobian_rows, self._e
         np.subtract(self.desired, kin.q[self.index], out=self.error)
         np.multiply(self.gain, self.error, out=self._e)
-        return self.jacobian, self._e
+        return self.jacobian_rows, self._e

@@ -41,6 +41,9 @@ class RelativeFootPoseTask(Task):
             R, p = kin.relative_foot_pose()
             self.set_reference(p, R)
 
+    def jacobian(self, kin: Kinematics) -> np.ndarray:
+        return kin.relative_foot_jacobian()
+
     def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[np.ndarray, np.ndarray]:
         if self.p_desired is None or self.R_desired is None:
             self.reset(kin)

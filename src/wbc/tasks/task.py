@@ -60,14 +60,25 @@ class Task(ABC):
     def compute(self, kin: Kinematics, ctx: TickContext) -> tuple[np.ndarray | None, np.ndarray]:
         """Update ``self.error`` and return the Jacobian and the solver input ``e``."""
 
+    def jacobian(self, kin: Kinematics) -> np.ndarray | None:
+        """The task's Jacobian at ``kin`` without touching its state (None = identity); the
+        default calls ``compute``: a task whose ``compute`` has side effects overrides it."""
+        return self.compute(kin, TickContext())[0]
+
     def regulator_gate(self, ramp: float = 0.3) -> RegulatorGate | None:
         """The gate through which this task's ZMP injection can be faded (`RegulatorGate`);
         None for a task without a regulator (every task but the CoM task)."""
         return None
 
-    def status(self) -> str:
-        """One line: name, dimension, error norm with unit."""
-        return f"{self.name:<18} dim {self.dim}  |ε| = {np.linalg.norm(self.error):.3e} {self.unit}"
+    def status(self, width: int = 18) -> str:
+        """One line: name (padded to ``width``), dimension, error norm with unit; a 6-D
+        ``m | rad`` error (a pose) as its position norm [m] | its orientation norm [rad]."""
+        if self.unit == "m | rad" and self.dim == 6:
+            norm = (f"{np.linalg.norm(self.error[:3]):.3e} m | "
+                    f"{np.linalg.norm(self.error[3:]):.3e} rad")
+        else:
+            norm = f"{np.linalg.norm(self.error):.3e} {self.unit}"
+        return f"{self.name:<{width}} dim {self.dim}  |ε| = {norm}"
 
 
 def check_gain(
