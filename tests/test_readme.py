@@ -30,6 +30,8 @@ def test_readme_library_example_runs_and_moves_the_hand():
     assert abs(errors[0] - 30.0) < 0.5  # the 3 cm step of the target
     assert max(errors[1:]) < 3.0  # reached within half a second, and held
     status = [line for line in lines if re.match(r"\d+: ", line)]
-    assert [line.split()[1] for line in status] == ["feet", "com", "l_hand_tip_position",
-                                                    "joint_limits"]
-    assert status[2].endswith(" m")
+    assert [line.split()[1] for line in status] == ["feet", "com", "pelvis", "trunk",
+                                                    "l_hand_tip_position", "arms", "joint_limits"]
+    assert status[4].endswith(" m")  # the hand: a position, acting (not shadowed)
+    assert status[0].endswith(" rad") and " m | " in status[0]  # the feet: a pose
+    assert "shadowed" in status[6]  # every joint is determined above the joint limits
