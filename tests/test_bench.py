@@ -25,7 +25,7 @@ def test_bench_json_has_the_promised_fields(capsys):
     assert sum(stages.values()) <= out["tick_us_max"]  # the stages are parts of a tick
     assert set(out["baselines"]) == {"numpy"}
     assert set(out["stacks"]) == {"paper", "default", "hands"}
-    assert [out["stacks"][k]["tasks"] for k in ("paper", "default", "hands")] == [3, 5, 7]
+    assert [out["stacks"][k]["tasks"] for k in ("paper", "default", "hands")] == [3, 6, 8]
     assert out["stacks"]["paper"]["tick_us_median"] == out["tick_us_median"]
     hands = out["stacks"]["hands"]
     assert hands["ratio_median"] == pytest.approx(
@@ -48,13 +48,13 @@ def test_bench_table_and_bad_options(capsys):
 
 @pytest.mark.skipif(not kernels.ENABLED, reason="compiled kernels off")
 def test_hands_stack_runs_on_the_compiled_solver(robot, monkeypatch):
-    """Six task levels (the default stack and both hands) solve on the compiled path: with
-    the NumPy reference solver made to fail, the ticks still run, and give the reference's
-    commands."""
+    """Seven task levels (the default stack and both hands, above the arms' posture) solve on
+    the compiled path: with the NumPy reference solver made to fail, the ticks still run, and
+    give the reference's commands."""
     fast = make_controller(robot, "hands")
     ref = make_controller(robot, "hands", "numpy")
-    assert [t.name for t in fast.tasks][-3:] == ["l_hand_tip_position", "r_hand_tip_position",
-                                                "joint_limits"]
+    assert [t.name for t in fast.tasks][-4:] == ["l_hand_tip_position", "r_hand_tip_position",
+                                                "arms", "joint_limits"]
     q_fast, q_ref = robot.posture(), robot.posture()
     for c in (fast, ref):
         c.reset(robot.posture())

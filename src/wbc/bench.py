@@ -20,9 +20,10 @@ with ours so that load changes hit them alike:
   solver ``wbc.solver.solve_recursive``, explicit n×n projectors).
 
 Three stacks run interleaved with it (``stacks`` in the JSON): ``paper`` (the tick above),
-``default`` (``paper_stack(robot)``: posture and pelvis tasks, sag compensation) and ``hands``
-(the default plus both hands' position tasks, ``FrameTask("l_hand_tip", "position")`` and
-``FrameTask("r_hand_tip", "position")`` added with ``add_task``: six task levels).
+``default`` (``default_stack(robot)``: pelvis, trunk and arms tasks, sag compensation) and
+``hands`` (the default plus both hands' position tasks, ``FrameTask("l_hand_tip", "position")``
+and ``FrameTask("r_hand_tip", "position")`` added with ``add_task``, above the arms' posture:
+seven task levels and the identity).
 
 The closed-loop real-time factor (simulated seconds per wall second) is measured on a lean
 loop: read the simulated sensors, ``step`` the controller, command, step MuJoCo, with no
