@@ -181,7 +181,7 @@ class WholeBodyController:
 
     def _default_index(self, task: Task) -> int:
         """Just above the lowest-priority posture task whose joints ``task`` moves (a hand
-        task above its arm's posture: it takes the joints that posture held), else just above
+        task above the arms' posture: it takes the joints it needs from it), else just above
         the joint-limit task."""
         tasks = self._tasks
         J = task.jacobian(self._kinematics())
@@ -206,8 +206,8 @@ class WholeBodyController:
         """Insert a task at priority ``index``, blended in over ``blend_time`` [s].
 
         Default index: just above the lowest posture task whose joints the task moves (in the
-        default stack a hand task goes above its arm's posture, below the feet, CoM, pelvis
-        and the other postures), else just above the joint-limit task. A task the higher
+        default stack a hand task goes above the arms' posture, below the feet, CoM, pelvis
+        and trunk), else just above the joint-limit task. A task the higher
         ones leave nothing to move (`shadowed_by`) is added with a warning naming them.
         """
         new = list(self._tasks)
