@@ -11,8 +11,6 @@ import pytest
 from wbc.model.robot import RobotModel, load_robot
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED = REPO.parent / "shared"
-FACTS_PATH = SHARED / "hoap3" / "hoap3.yaml"
 
 
 def uniform_postures(robot: RobotModel, n: int, seed: int, margin: float = 0.0) -> list[np.ndarray]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time
@@ -112,3 +113,52 @@ def compile_notice() -> str | None:
         return None
     return ("compiling the numba kernels (first run on this machine: about 30 s on 2 cores; "
             "cached for the next runs)...")
+
+
+class CountBar:
+    """``LABEL [#####     ] 42/272 UNIT  1m10s, ETA 2m30s`` on stderr for a batch of runs
+    (at most every 0.2 s on a terminal, every 10 % elsewhere); ``skipped`` runs were done before
+    (a resumed study)."""
+
+    def __init__(self, label: str, total: int, unit: str = "runs", skipped: int = 0,
+                 enabled: bool = True):
+        self.label, self.total, self.unit = label, max(int(total), 1), unit
+        self.skipped, self.enabled = skipped, enabled
+        if enabled:
+            announce_compile()
+        self.tty = sys.stderr.isatty()
+        self.t0 = time.perf_counter()
+        self._decile = -1
+        self._last = 0.0
+
+    def update(self, done: int) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if self.tty and now - self._last < 0.2 and done < self.total:
+            return
+        self._last = now
+        frac = done / self.total
+        wall = now - self.t0
+        eta = wall / frac - wall if frac > 0 else float("nan")
+        resumed = f" ({self.skipped} already done)" if self.skipped else ""
+        text = (f"{self.label} [{'#' * int(30 * frac):<30}] {done}/{self.total} {self.unit}"
+                f"{resumed}  {clock(wall)}, ETA {clock(eta)}")
+        if self.tty:
+            print("\r" + text, end="", file=sys.stderr, flush=True)
+        elif int(10 * frac) > self._decile:
+            self._decile = int(10 * frac)
+            print(text, file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.enabled and self.tty:
+            print(file=sys.stderr)
+
+
+def clock(seconds: float) -> str:
+    """A duration as ``42s``, ``3m05s`` or ``1h02m`` (``?`` when not finite)."""
+    if not math.isfinite(seconds):
+        return "?"
+    m, s = divmod(round(seconds), 60)
+    h, m = divmod(m, 60)
+    return f"{h}h{m:02d}m" if h else (f"{m}m{s:02d}s" if m else f"{s}s")

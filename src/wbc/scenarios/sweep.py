@@ -20,8 +20,6 @@ from __future__ import annotations
 import csv
 import math
 import os
-import sys
-import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -31,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from wbc.exceptions import WbcError
+from wbc.scenarios.progress import CountBar
 
 __all__ = [
     "GRIDS",
@@ -184,46 +183,6 @@ COLUMNS = ("direction_deg", "kind", "duration_s", "force_n", "impulse_ns", "zmp"
            "limit_violations")
 
 
-class _Progress:
-    """``sweep [#####     ] 42/272 runs  1m10s, ETA 2m30s`` on stderr (every 10 % off a tty)."""
-
-    def __init__(self, total: int, enabled: bool = True):
-        from wbc.scenarios.progress import announce_compile
-
-        self.total = max(total, 1)
-        self.enabled = enabled
-        if enabled:
-            announce_compile()
-        self.tty = sys.stderr.isatty()
-        self.t0 = time.perf_counter()
-        self._decile = -1
-
-    def update(self, done: int) -> None:
-        if not self.enabled:
-            return
-        frac = done / self.total
-        wall = time.perf_counter() - self.t0
-        eta = wall / frac - wall if frac > 0 else float("nan")
-        text = (f"sweep [{'#' * int(30 * frac):<30}] {done}/{self.total} runs  "
-                f"{_clock(wall)}, ETA {_clock(eta)}")
-        if self.tty:
-            print("\r" + text, end="", file=sys.stderr, flush=True)
-        elif int(10 * frac) > self._decile:
-            self._decile = int(10 * frac)
-            print(text, file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.enabled and self.tty:
-            print(file=sys.stderr)
-
-
-def _clock(seconds: float) -> str:
-    if not math.isfinite(seconds):
-        return "?"
-    m, s = divmod(round(seconds), 60)
-    return f"{m}m{s:02d}s" if m else f"{s}s"
-
-
 def worker_count(jobs: int | None) -> int:
     """The number of worker processes for ``jobs`` (None: the CPUs); raises `SweepError`."""
     if jobs is None:
@@ -241,7 +200,7 @@ def run_cases(
 ) -> list[dict[str, Any]]:
     """Run ``cases`` over ``jobs`` processes (1: in this process); rows in the order of cases."""
     jobs = worker_count(jobs)
-    bar = _Progress(len(cases), progress)
+    bar = CountBar("sweep", len(cases), "runs", enabled=progress)
     rows: list[dict[str, Any] | None] = [None] * len(cases)
     bar.update(0)
     if jobs == 1:

@@ -38,6 +38,7 @@ class LimitCycleMonitor:
         self._a = 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * dt)  # low-pass of the high-pass
         self._b = 1.0 - math.exp(-dt / tau)
         self.zmp_rms, self.load_rms = float(zmp_rms), float(load_rms) * float(weight)
+        self._zmp2, self._load2 = self.zmp_rms**2, self.load_rms**2
         self.confirm, self.clear = float(confirm), float(clear)
         self.reset()
 
@@ -48,6 +49,19 @@ class LimitCycleMonitor:
         self._below = 0.0
         self.active = False
 
+    def _track(self, i: int, x: float) -> None:
+        """Signal ``i``'s new sample: its fast part's mean square (allocation-free)."""
+        if not math.isfinite(x):
+            return
+        slow = self._slow[i]
+        if slow != slow:  # first sample: no transient
+            self._slow[i] = x
+            return
+        slow += self._a * (x - slow)
+        self._slow[i] = slow
+        fast = x - slow
+        self._ms[i] += self._b * (fast * fast - self._ms[i])
+
     @property
     def rms(self) -> tuple[float, ...]:
         """RMS of the fast part: left ZMP x, y [m], right ZMP x, y [m], load difference [N]."""
@@ -57,24 +71,16 @@ class LimitCycleMonitor:
         """Take this tick's ZMP measurement; returns whether a limit cycle is active."""
         if zmp is None:
             return self.active
-        values = (zmp.zmp_left[0], zmp.zmp_left[1], zmp.zmp_right[0], zmp.zmp_right[1],
-                  zmp.w_left - zmp.w_right)
-        valid = (zmp.left_valid, zmp.left_valid, zmp.right_valid, zmp.right_valid, True)
-        a, b = self._a, self._b
-        for i in range(5):
-            x = float(values[i])
-            if not (valid[i] and math.isfinite(x)):
-                continue
-            slow = self._slow[i]
-            if slow != slow:  # first sample: no transient
-                self._slow[i] = x
-                continue
-            slow += a * (x - slow)
-            self._slow[i] = slow
-            fast = x - slow
-            self._ms[i] += b * (fast * fast - self._ms[i])
-        zmp2, load2 = self.zmp_rms * self.zmp_rms, self.load_rms * self.load_rms
-        level = max(max(self._ms[:4]) / zmp2, self._ms[4] / load2)  # 1 at the threshold
+        left, right = zmp.zmp_left, zmp.zmp_right
+        if zmp.left_valid:
+            self._track(0, float(left[0]))
+            self._track(1, float(left[1]))
+        if zmp.right_valid:
+            self._track(2, float(right[0]))
+            self._track(3, float(right[1]))
+        self._track(4, float(zmp.w_left - zmp.w_right))
+        ms = self._ms
+        level = max(max(ms[0], ms[1], ms[2], ms[3]) / self._zmp2, ms[4] / self._load2)  # 1: threshold
         if level > 1.0:
             self._above += self.dt
             self._below = 0.0

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -12,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from wbc.exceptions import WbcError
+from wbc.scenarios.progress import CountBar
 from wbc.studies.engines import LocalEngine, RayEngine
 from wbc.studies.table import StudyTable
 from wbc.studies.trials import Trial
@@ -51,48 +50,6 @@ class StudyResult:
     workers: int
     trial_s: list[float] = field(default_factory=list)
     trial_cpu_s: list[float] = field(default_factory=list)
-
-
-class _Bar:
-    """``NAME [#####     ] 42/272 trials  1m10s, ETA 2m30s`` on stderr (every 10 % off a tty)."""
-
-    def __init__(self, label: str, total: int, skipped: int, enabled: bool):
-        self.label, self.total, self.skipped, self.enabled = label, max(total, 1), skipped, enabled
-        self.tty = sys.stderr.isatty()
-        self.t0 = time.perf_counter()
-        self._decile = -1
-        self._last = 0.0
-
-    def update(self, done: int) -> None:
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if self.tty and now - self._last < 0.2 and done < self.total:
-            return
-        self._last = now
-        frac = done / self.total
-        wall = now - self.t0
-        eta = wall / frac - wall if frac > 0 else float("nan")
-        resumed = f" ({self.skipped} already done)" if self.skipped else ""
-        text = (f"{self.label} [{'#' * int(30 * frac):<30}] {done}/{self.total} trials{resumed}  "
-                f"{_clock(wall)}, ETA {_clock(eta)}")
-        if self.tty:
-            print("\r" + text, end="", file=sys.stderr, flush=True)
-        elif int(10 * frac) > self._decile:
-            self._decile = int(10 * frac)
-            print(text, file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.enabled and self.tty:
-            print(file=sys.stderr)
-
-
-def _clock(seconds: float) -> str:
-    if not math.isfinite(seconds):
-        return "?"
-    m, s = divmod(round(seconds), 60)
-    h, m = divmod(m, 60)
-    return f"{h}h{m:02d}m" if h else (f"{m}m{s:02d}s" if m else f"{s}s")
 
 
 def _check_folder(out: Path, study: Study) -> None:
@@ -137,11 +94,7 @@ def run_study(
     skipped = len(study.trials) - len(todo)
     if todo:
         engine.start()
-    if progress and todo:
-        from wbc.scenarios.progress import announce_compile
-
-        announce_compile()
-    bar = _Bar(f"{study.name}", len(todo), skipped, progress and bool(todo))
+    bar = CountBar(study.name, len(todo), "trials", skipped, progress and bool(todo))
     seconds: list[float] = []
     cpu: list[float] = []
     t0 = time.perf_counter()
