@@ -12,11 +12,13 @@ import pytest
 from wbc.cli import main
 from wbc.controller import StackConfig, default_stack
 from wbc.controller.payload import PayloadSag
-from wbc.controller.reach import MinimumJerk, enable_reach, stance_frame
+from wbc.controller.reach import POSTURE_WEIGHT, MinimumJerk, enable_reach, stance_frame
+from wbc.controller.stack import SOLVER_DAMPING, SOLVER_THRESHOLD
 from wbc.scenarios.kind import ScenarioError
 from wbc.scenarios.manipulation import polygon_margin
 from wbc.scenarios.runner import run_scenario
 from wbc.scenarios.scenario import Scenario
+from wbc.solver.recursive import StackLevel, solve_recursive
 from wbc.tasks import ComTask, FrameTask
 
 
@@ -66,6 +68,27 @@ def test_whole_body_reach_stack_order_and_arm_only_order(robot):
         assert ctrl.task("com").axes == ("xy" if whole else "xyz")
 
 
+@pytest.mark.parametrize("delta", [1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0])
+def test_a_posture_level_at_the_reach_weight_never_amplifies_its_residual(delta):
+    """A posture on joint 0 below a task on joints 0 and 1 that leaves it a weak direction
+    (σ of J₂P₁ ≈ δ): at weight 1 the default stack's damping turns the residual into a
+    step of up to 1/(2λ) = 100 times its size; at `POSTURE_WEIGHT` the step stays within
+    1.15 × the residual (c / (2λ√(1 − r²))) and the higher task is kept exactly."""
+    J1 = np.array([[1.0, delta]])
+    e1, e2 = np.array([0.0]), np.array([0.01])
+    steps = {}
+    for c in (1.0, POSTURE_WEIGHT):
+        levels = [StackLevel(J1, e1), StackLevel(c * np.array([[1.0, 0.0]]), c * e2)]
+        r = solve_recursive(levels, 2, SOLVER_DAMPING, SOLVER_THRESHOLD)
+        np.testing.assert_allclose(J1 @ r.dq, e1, atol=1e-12)  # the priority holds
+        steps[c] = float(np.linalg.norm(r.dq))
+    r_ = SOLVER_DAMPING / SOLVER_THRESHOLD
+    bound = POSTURE_WEIGHT / (2 * SOLVER_DAMPING * np.sqrt(1 - r_**2))
+    assert steps[POSTURE_WEIGHT] <= bound * 0.01 + 1e-12
+    if delta <= 0.01:  # the weak direction at weight 1: amplified tens of times
+        assert steps[1.0] > 10 * 0.01
+
+
 def test_stance_frame_is_midway_between_the_soles_on_the_floor(robot):
     ctrl = default_stack(robot)
     ctrl.reset(robot.posture())
@@ -98,12 +121,21 @@ def test_payload_sag_is_zero_without_a_payload_and_loads_the_arms_with_one(robot
 
 # ----- the scenarios (closed loop, default plant) ---------------------------------------------
 def test_a_short_reach_gets_there_with_feet_and_com_held():
-    s = run("reach", 3.0, target=(0.25, 0.1, 0.25))
+    s = run("reach", 3.0, target=(0.25, 0.1, 0.25))  # the issue's targets for a reach
     assert s["survived"]
     assert s["hand_err_final_m"] < 0.005
     assert s["feet_pos_err_max_m"] < 0.001
-    assert s["com_xy_err_max_m"] < 0.008
+    assert s["com_xy_err_max_m"] < 0.003
     assert s["zmp_margin_min_m"] > 0.015
+
+
+def test_a_low_target_the_arm_alone_misses_the_whole_body_reaches():
+    low = (0.25, 0.1, 0.2)  # 14 cm below the hand's start: the trunk and legs must help
+    whole = run("reach", 3.5, target=low)
+    arm = run("reach", 3.5, target=low, stack="arm-only")
+    assert whole["survived"] and arm["survived"]
+    assert whole["hand_err_final_m"] < 0.005 < 0.02 < arm["hand_err_final_m"]
+    assert whole["feet_pos_err_max_m"] < 0.001 and whole["com_xy_err_max_m"] < 0.003
 
 
 def test_a_target_out_of_reach_is_approached_without_a_fall():
@@ -156,6 +188,23 @@ def test_bad_cli_options_exit_2_before_simulating(argv, capsys):
 
 
 # ----- the reach map ------------------------------------------------------------------------
+@pytest.mark.parametrize("change, expected", [
+    ({}, True),
+    ({"survived": False}, False),
+    ({"hand_err_final_m": 0.006}, False),
+    ({"feet_pos_err_max_m": 0.0015}, False),
+    ({"com_xy_err_max_m": 0.004}, False),
+    ({"zmp_margin_min_m": 0.01}, False),
+    ({"zmp_margin_min_m": None}, False),
+])
+def test_a_reached_target_meets_every_criterion_of_a_reach(change, expected):
+    from wbc.studies.reach import reached
+
+    summary = {"survived": True, "hand_err_final_m": 0.001, "feet_pos_err_max_m": 0.0007,
+               "com_xy_err_max_m": 0.0016, "zmp_margin_min_m": 0.05}
+    assert reached({**summary, **change}) is expected
+
+
 def test_tiny_reach_sweep(tmp_path):
     from wbc.studies.engines import LocalEngine
     from wbc.studies.reach import ReachGrid, sweep_reach

@@ -31,7 +31,8 @@ from wbc.model.kinematics import Kinematics
 from wbc.model.so3 import exp3, log3
 from wbc.tasks import ComHeightTask, ComTask, Task
 
-__all__ = ["HEIGHT_GAIN", "HEIGHT_MAX_STEP", "MinimumJerk", "enable_reach", "stance_frame"]
+__all__ = ["HAND_WEIGHT", "HEIGHT_GAIN", "HEIGHT_MAX_STEP", "POSTURE_WEIGHT", "REACH_WEIGHT",
+           "MinimumJerk", "enable_reach", "stance_frame"]
 
 HEIGHT_GAIN = 0.2
 """Per-tick gain of the height task of a reach (through the servos, k/d = 25 /s: 5 /s)."""
@@ -47,10 +48,29 @@ runaway of a large posture error through a weakly projected direction; on the si
 robot (servos, sag) a bound of 0.01 rad let the pelvis pitch away under a payload (the
 correction is capped while the sag is not), so none by default."""
 REACH_WEIGHT = 0.25
-"""`Task.weight` of the hand, pelvis and posture tasks during a reach: the default stack's
-solver damping (λ = 0.005, ε = 0.01, chosen for the CoM height at the stance) acts on them as
-λ = 0.02, ε = 0.04 (the solver's generic values): a stretched arm or a weakly projected
-posture direction no longer turns a millimetre of error into radians of joint motion."""
+"""`Task.weight` of the height task during a reach: the default stack's solver damping
+(λ = 0.005, ε = 0.01, chosen for the CoM height at the stance) acts on it as λ = 0.02,
+ε = 0.04 (the solver's generic values)."""
+HAND_WEIGHT = 0.05
+"""`Task.weight` of the hand tasks: the damping acts on them as λ = 0.1 m/rad, ε = 0.2 m/rad,
+so a hand direction with σ ≥ 0.2 m/rad (the arm and trunk away from a singularity) is exact
+and the largest gain is 5.8 rad/m (`POSTURE_WEIGHT` has the formula). At 0.25 (gain 29
+rad/m) a hand lagging its path by 2 cm (the step bound) asked 0.5 rad of the arm in a tick
+near a straight elbow: the command's speed limit scaled the whole step down to a few per cent
+for tens of ticks and the feet's correction with it (feet error 3–6 mm on deep or crossing
+reaches of the map; 0.7–1.2 mm at 0.05)."""
+POSTURE_WEIGHT = 0.01
+"""`Task.weight` of the pelvis, trunk and arms posture tasks during a reach. Below the hands
+these levels see the higher levels' motion of their joints as error (``e_k − J_k Δq``) and
+can only correct it through what the hands leave free, a direction that is weak
+(σ of ``J_k P`` → 0) as soon as the trunk or legs help the hand. A damped inverse turns such
+a residual into a step up to ``c / (2 λ)`` times its size: 25 at ``c`` = 0.25, which flung the
+other arm 3 rad per tick (measured on the reach to (0.25, 0.1, 0.25)) and made the command's
+speed limit scale the whole step down. At ``c`` = 0.01 the largest gain is 1.15
+(``c / (2 λ √(1 − r²))``, r = λ/ε; `wbc.solver.pseudoinverse`), like a gradient projected into
+the null space (Liégeois): a posture level never steps a joint much more than its own
+residual, still corrects all of it in a direction no higher task uses (σ = 1 is at ε/c: exact),
+and yields smoothly where one does (docs/manipulation.md)."""
 HEIGHT_MAX_STEP = 1e-3
 """[m] per-tick bound on the height task's step (through the servos ≈ 25 mm/s)."""
 
@@ -119,7 +139,8 @@ def enable_reach(ctrl: WholeBodyController, hands: Sequence[Task], *, whole_body
                  height_max_step: float | None = HEIGHT_MAX_STEP,
                  height_frame: str | None = HEIGHT_FRAME,
                  posture_max_step: float | None = POSTURE_MAX_STEP,
-                 weight: float = REACH_WEIGHT) -> ComHeightTask | None:
+                 weight: float = REACH_WEIGHT, hand_weight: float = HAND_WEIGHT,
+                 posture_weight: float = POSTURE_WEIGHT) -> ComHeightTask | None:
     """Add the hand tasks ``hands`` to the default stack ``ctrl`` for a reach.
 
     ``whole_body``: the whole-body reach of this module's docstring (the CoM task set to
@@ -127,13 +148,13 @@ def enable_reach(ctrl: WholeBodyController, hands: Sequence[Task], *, whole_body
     False: the arm-only reach (each hand where `add_task` puts it; returns None). The stack
     must hold the tasks ``feet`` and ``com`` (`default_stack`); TaskDefinitionError otherwise.
     """
-    for task in ctrl.tasks:  # bounded, more damped steps below the CoM (POSTURE_MAX_STEP)
+    for task in ctrl.tasks:  # bounded gain and steps below the hands (POSTURE_*)
         if task.name in ("pelvis", "trunk", "arms"):
             if task.max_step is None:
                 task.max_step = posture_max_step
-            task.weight = weight
+            task.weight = posture_weight
     for hand in hands:
-        hand.weight = weight
+        hand.weight = hand_weight
     com = ctrl.task("com")
     if not isinstance(com, ComTask):
         raise TaskDefinitionError(f"task 'com' must be a ComTask for a reach, got {type(com).__name__}")

@@ -46,6 +46,13 @@ STALL_WINDOW = 0.3
 """[s] after its path, a hand whose distance to the goal shrank by less than `STALL_GAIN` over
 this long has stalled."""
 STALL_GAIN = 0.001
+HOLD_STOP = 0.1
+"""[s] a hand that holds stops over this long: its reference decelerates from the path's
+point and velocity at the hold with a smoothstep velocity profile (stopping ``v T / 2``
+farther on). Held at once instead (the path's velocity feed-forward and its lead dropped in
+one tick), a reach out of reach at 0.47 m/s asked a 0.13 rad step of the arm: the command's
+speed limit scaled the whole step to 4 % for some ticks, the feet's correction with it (feet
+error 2.3 mm)."""
 EFFORT_LIMIT = 0.6
 """A hand holds where it is when the static torque of a joint (the sag model's,
 `SagCompensation.torque`) passes this fraction of its effort limit: a deeper bend or squat
@@ -71,10 +78,11 @@ class ClosestApproach:
         self.held_at: float | None = None
         self.reason: str | None = None  # why it holds
         self._zero = np.zeros(task.dim)
+        self._v0 = np.zeros(3)
 
     def __call__(self, t: float) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray]:
         if self.held is not None:
-            return self.held, None, self._zero
+            return self._stop(t)
         p = self.kin.frame_pose(self.task.frame)[1]
         d = float(np.linalg.norm(self.goal - p))
         self.best = min(self.best, d)
@@ -89,10 +97,21 @@ class ClosestApproach:
             reason = "stalled"
         elif self.effort is not None and self.effort() > EFFORT_LIMIT:
             reason = "effort"
-        if reason is not None:
-            self.held, self.held_at, self.reason = p.copy(), t, reason
-            return self.held, None, self._zero
-        return self.path(t)
+        position, rotation, velocity = self.path(t)
+        if reason is None:
+            return position, rotation, velocity
+        self.held_at, self.reason = t, reason
+        self.held = p.copy()
+        self._v0 = velocity[:3].copy() if position is not None else np.zeros(3)
+        return self._stop(t)
+
+    def _stop(self, t: float) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray]:
+        """The reference while held: from the path's point and velocity at the hold to rest
+        over `HOLD_STOP` (velocity ``v₀ (1 − 3s² + 2s³)``, its integral the position)."""
+        s = min(max((t - self.held_at) / HOLD_STOP, 0.0), 1.0)
+        v = self._zero
+        v[:3] = self._v0 * (1.0 - s * s * (3.0 - 2.0 * s))
+        return self.held + self._v0 * HOLD_STOP * (s - s**3 + 0.5 * s**4), None, v
 
 
 @dataclass

@@ -1,6 +1,8 @@
 """The reach map as a study: a grid of hand targets in front of the robot (stance frame),
 each run with the whole-body stack and with the arm-only one (`wbc run reach`); a target is
-reached when the run survived with a final hand error ≤ `REACHED_ERROR`."""
+reached when the run survived and met the issue's criteria of a reach (`reached`): final hand
+error ≤ `REACHED_ERROR`, feet error ≤ `REACHED_FEET`, the CoM's ground projection within
+`REACHED_COM` all along, the ZMP at least `REACHED_MARGIN` inside the support."""
 
 from __future__ import annotations
 
@@ -15,11 +17,28 @@ from wbc.studies.engines import LocalEngine
 from wbc.studies.study import Study, StudyError, run_study
 from wbc.studies.trials import Trial
 
-__all__ = ["REACHED_ERROR", "REACH_GRIDS", "REACH_SCHEMA", "ReachGrid", "run_reach_trial",
-           "sweep_reach"]
+__all__ = ["REACHED_COM", "REACHED_ERROR", "REACHED_FEET", "REACHED_MARGIN", "REACH_GRIDS",
+           "REACH_SCHEMA", "ReachGrid", "reached", "run_reach_trial", "sweep_reach"]
 
 REACHED_ERROR = 0.005
-"""[m] a target is reached when the final hand error is at most this (and the robot stood)."""
+"""[m] largest final hand error of a reached target."""
+REACHED_FEET = 0.001
+"""[m] largest feet (relative pose) position error of a reach, over the run."""
+REACHED_COM = 0.003
+"""[m] largest error of the CoM's ground projection of a reach, over the run."""
+REACHED_MARGIN = 0.015
+"""[m] smallest distance of the ZMP to the support polygon's edge of a reach, over the run."""
+
+
+def reached(summary: dict[str, Any]) -> bool:
+    """Whether a reach run's ``summary`` meets every criterion above (and the robot stood)."""
+    values = [summary.get(k) for k in ("hand_err_final_m", "feet_pos_err_max_m",
+                                       "com_xy_err_max_m", "zmp_margin_min_m")]
+    if not summary["survived"] or any(v is None for v in values):
+        return False
+    hand, feet, com, margin = values
+    return (hand <= REACHED_ERROR and feet <= REACHED_FEET and com <= REACHED_COM
+            and margin >= REACHED_MARGIN)
 
 REACH_SCHEMA: dict[str, str] = {
     "trial": "int", "trial_id": "str", "x_m": "float", "y_m": "float", "z_m": "float",
@@ -68,7 +87,7 @@ def run_reach_trial(trial: Trial) -> dict[str, Any]:
     s = run_scenario(sc, None, progress=False, figures=False)
     err = s.get("hand_err_final_m")
     return {"x_m": p["x"], "y_m": p["y"], "z_m": p["z"], "stack": p["stack"], "hand": p["hand"],
-            "reached": bool(s["survived"] and err is not None and err <= REACHED_ERROR),
+            "reached": reached(s),
             "survived": bool(s["survived"]), "fell": bool(s["fell"]),
             "oscillating": bool(s.get("oscillating", False)), "hand_err_final_m": err,
             "com_xy_err_max_m": s.get("com_xy_err_max_m"),
