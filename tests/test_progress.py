@@ -79,7 +79,31 @@ def test_kernels_cached_finds_numbas_cache_dir(tmp_path, monkeypatch):
     monkeypatch.setattr(kernels, "ENABLED", True)
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
     assert not kernels_cached()
+    beside = source.parent / "__pycache__" / "kernels.log3-101.py311.nbi"
+    beside.parent.mkdir()
+    beside.write_bytes(b"")  # an index beside the source: numba does not read it then
+    assert not kernels_cached()
     folder = tmp_path / "cache" / _CacheLocator.get_suitable_cache_subpath(str(source))
     folder.mkdir(parents=True)
     (folder / "kernels.log3-101.py311.nbi").write_bytes(b"")
     assert kernels_cached()
+
+
+def test_a_run_announces_the_compile_before_it_builds_the_loop(monkeypatch):
+    """Building the loop (settle, the controller's reset) runs the first kernels: the notice
+    must come before it, or a fresh install sits silent for the whole compile."""
+    from wbc.scenarios import runner
+    from wbc.scenarios.scenario import Scenario
+
+    monkeypatch.setattr(progress, "kernels_cached", lambda: False)
+    monkeypatch.setattr(progress, "_announced", False)
+    seen = []
+    build = runner.build_loop
+
+    def spy(*args, **kwargs):
+        seen.append(progress._announced)
+        return build(*args, **kwargs)
+
+    monkeypatch.setattr(runner, "build_loop", spy)
+    runner.run_scenario(Scenario("stand", duration=0.05), None, figures=False)
+    assert seen == [True]

@@ -81,17 +81,20 @@ def kernels_cached() -> bool:
 
 
 def _cache_folders(source: Path) -> list[Path]:
-    """Where numba may cache the functions of ``source``: beside it, else under
-    ``NUMBA_CACHE_DIR`` or the user's cache folder (numba's own sub-folder naming)."""
-    folders = [source.parent / "__pycache__"]
+    """Where numba caches the functions of ``source``, in numba's order: only under
+    ``NUMBA_CACHE_DIR`` when it is set (numba's first locator), else beside the source, else
+    the user's cache folder (numba's own sub-folder naming)."""
     try:
         from numba.core.caching import _CacheLocator
         from numba.misc.appdirs import AppDirs
     except ImportError:
-        return folders
+        return [source.parent / "__pycache__"]
     sub = _CacheLocator.get_suitable_cache_subpath(str(source))
-    roots = (os.environ.get("NUMBA_CACHE_DIR"), AppDirs(appname="numba", appauthor=False).user_cache_dir)
-    return folders + [Path(root) / sub for root in roots if root]
+    user = os.environ.get("NUMBA_CACHE_DIR")
+    if user:
+        return [Path(user) / sub]
+    root = AppDirs(appname="numba", appauthor=False).user_cache_dir
+    return [source.parent / "__pycache__", Path(root) / sub]
 
 
 _announced = False

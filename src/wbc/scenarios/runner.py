@@ -15,7 +15,7 @@ from wbc.controller.safety import SafetySupervisor
 from wbc.scenarios import metrics
 from wbc.scenarios.log import RunLog
 from wbc.scenarios.loop import build_loop
-from wbc.scenarios.progress import Progress
+from wbc.scenarios.progress import Progress, announce_compile
 from wbc.scenarios.registry import scenario_kind
 from wbc.scenarios.scenario import Scenario
 
@@ -60,6 +60,8 @@ def run_scenario(
     """
     from wbc.sim.mujoco_backend import VideoRecorder
 
+    if progress:  # building the loop runs the first kernels: say it before, not after
+        announce_compile()
     loop = build_loop(scenario, checks=checks)
     robot, sim, bot, ctrl, kind = loop.robot, loop.sim, loop.bot, loop.ctrl, loop.kind
     supervisor = loop.supervisor
