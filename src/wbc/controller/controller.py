@@ -23,6 +23,7 @@ import numpy as np
 
 from wbc import kernels
 from wbc.controller import compiled
+from wbc.controller.fused import FusedPaperTick
 from wbc.controller.sag import SagCompensation
 from wbc.controller.shadow import shadowing
 from wbc.exceptions import InvalidConfiguration, SensorError, SolverError, TaskDefinitionError
@@ -53,7 +54,9 @@ class TickInfo:
     """Diagnostics of the last tick, overwritten in place (copy what you keep).
 
     ``timings_ns``: duration of each stage of ``STAGES`` [ns] ("solve" includes the range
-    check, "limits" the sag offsets, the start fade and the command limits);
+    check, "limits" the sag offsets, the start fade and the command limits; on the paper
+    stack's fused tick, `wbc.controller.fused`, "tasks" is the ZMP estimate alone and
+    "solve" the tasks, the solve and the limits in one, "limits" 0);
     ``saturated``: joints whose command was clamped by a position limit this tick;
     ``range_locked``: joints held at their range limit by a lock level of the solver this
     tick (``RecursiveSolver.solve_in_range``; a joint the step leaves its range by rounding
@@ -121,6 +124,7 @@ class WholeBodyController:
         self._check_stack(list(tasks))
         self._tasks = list(tasks)
         self._numpy_path(self._tasks)
+        self._fused = FusedPaperTick.build(self)
         self._old_tasks: list[Task] | None = None
         self._blend_start = 0.0
         self._blend_duration = 0.0
@@ -196,6 +200,7 @@ class WholeBodyController:
             self._blend_start = self.t
             self._blend_duration = duration
         self._tasks = new
+        self._fused = FusedPaperTick.build(self)
 
     def _kinematics(self) -> Kinematics:
         """The kinematics of the last tick (before the first: at the robot's posture)."""
@@ -410,7 +415,18 @@ class WholeBodyController:
         ctx.t = t
         # a late or missed tick: integrate over the real elapsed time (the period otherwise)
         ctx.dt = elapsed if 0.0 < elapsed <= 0.1 else self.dt
-        ctx.zmp = info.zmp = self._measure_zmp(forces)
+        ctx.zmp = info.zmp = zmp = self._measure_zmp(forces)
+        fused = self._fused
+        if fused is not None:
+            t2 = _now()
+            if fused.step(self, t, arr, zmp, forces):
+                t3 = _now()
+                timings = info.timings_ns
+                timings["kinematics"] = t1 - t0
+                timings["tasks"] = t2 - t1
+                timings["solve"] = t3 - t2
+                timings["limits"] = 0
+                return self.q_ref
         kin = self.kin
         if self._old_tasks is None:  # no blend: each task once, no bookkeeping
             levels = [task.compute(kin, ctx) for task in self._tasks]
@@ -436,15 +452,7 @@ class WholeBodyController:
                 info.blending = True
         t3 = _now()
 
-        if not (jit and self._finish_jit(t, arr, dq, forces)):
-            if not np.all(np.isfinite(dq)):
-                info.faults.append("solver_nonfinite")
-                dq = np.zeros(self.robot.n)
-            if self.sag_compensation is not None:
-                dq = dq + self.sag_compensation.update(self.kin, forces)
-            if self._start is not None:
-                dq = self._start_fade(t, arr, dq)
-            self._apply_limits(arr, dq)
+        self._finish(t, arr, dq, forces)
         t4 = _now()
         timings = info.timings_ns
         timings["kinematics"] = t1 - t0
@@ -452,6 +460,21 @@ class WholeBodyController:
         timings["solve"] = t3 - t2
         timings["limits"] = t4 - t3
         return self.q_ref
+
+    def _finish(self, t: float, q: np.ndarray, dq: np.ndarray,
+                forces: Mapping[str, np.ndarray] | None) -> None:
+        """The command from the solve's Δq: the sag offsets, the start fade and the limits
+        (compiled; on the NumPy path, or for a Δq that is not finite, in NumPy)."""
+        if self.jit and self._finish_jit(t, q, dq, forces):
+            return
+        if not np.all(np.isfinite(dq)):
+            self.info.faults.append("solver_nonfinite")
+            dq = np.zeros(self.robot.n)
+        if self.sag_compensation is not None:
+            dq = dq + self.sag_compensation.update(self.kin, forces)
+        if self._start is not None:
+            dq = self._start_fade(t, q, dq)
+        self._apply_limits(q, dq)
 
     def _solve_in_range(self, q: np.ndarray, levels: list, keep_activation: bool = False
                         ) -> np.ndarray:
