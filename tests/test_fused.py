@@ -127,7 +127,7 @@ def test_states_the_fused_tick_leaves_to_the_ordinary_one(robot, state):
         runs.append(np.array(_run(robot, ctrl, 3, 150, "both", "squat", record)))
         if use:
             assert ctrl.info.timings_ns["limits"] != 0  # the ordinary tick ran
-            assert not ctrl._fused.step(ctrl, 0.2, robot.posture(), None, None)
+            assert not ctrl._fused.step(ctrl, 0.2, robot.posture(), None)
     assert np.abs(runs[0] - runs[1]).max() <= TOL
 
 
@@ -163,3 +163,16 @@ def test_a_solve_the_kernels_give_up_goes_to_the_reference(robot):
         assert np.abs(o1 - o2).max() <= TOL
     else:
         assert o1 == o2
+
+
+def test_one_compiled_signature(robot):
+    """Every state above runs the one compiled kernel (no literal or read-only variants)."""
+    from wbc.controller.fused import paper_tick
+
+    ctrl = _build(robot, 5, True)
+    for forces in ("both", "none", "lifted"):
+        _run(robot, ctrl, 5, 30, forces, "squat", lambda c, q: None)
+    faulty = {"left": np.full(4, np.nan), "right": np.ones(4)}
+    ctrl.step(1.0, robot.posture(), faulty)
+    assert "left:nan" in ctrl.info.zmp.faults
+    assert len(paper_tick.signatures) == 1

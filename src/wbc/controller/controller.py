@@ -55,8 +55,8 @@ class TickInfo:
 
     ``timings_ns``: duration of each stage of ``STAGES`` [ns] ("solve" includes the range
     check, "limits" the sag offsets, the start fade and the command limits; on the paper
-    stack's fused tick, `wbc.controller.fused`, "tasks" is the ZMP estimate alone and
-    "solve" the tasks, the solve and the limits in one, "limits" 0);
+    stack's fused tick, `wbc.controller.fused`, "tasks" is the whole tick after the
+    kinematics, "solve" and "limits" 0);
     ``saturated``: joints whose command was clamped by a position limit this tick;
     ``range_locked``: joints held at their range limit by a lock level of the solver this
     tick (``RecursiveSolver.solve_in_range``; a joint the step leaves its range by rounding
@@ -415,18 +415,16 @@ class WholeBodyController:
         ctx.t = t
         # a late or missed tick: integrate over the real elapsed time (the period otherwise)
         ctx.dt = elapsed if 0.0 < elapsed <= 0.1 else self.dt
-        ctx.zmp = info.zmp = zmp = self._measure_zmp(forces)
         fused = self._fused
-        if fused is not None:
+        if fused is not None and fused.step(self, t, arr, forces):
             t2 = _now()
-            if fused.step(self, t, arr, zmp, forces):
-                t3 = _now()
-                timings = info.timings_ns
-                timings["kinematics"] = t1 - t0
-                timings["tasks"] = t2 - t1
-                timings["solve"] = t3 - t2
-                timings["limits"] = 0
-                return self.q_ref
+            timings = info.timings_ns
+            timings["kinematics"] = t1 - t0
+            timings["tasks"] = t2 - t1
+            timings["solve"] = 0
+            timings["limits"] = 0
+            return self.q_ref
+        ctx.zmp = info.zmp = self._measure_zmp(forces)
         kin = self.kin
         if self._old_tasks is None:  # no blend: each task once, no bookkeeping
             levels = [task.compute(kin, ctx) for task in self._tasks]

@@ -32,9 +32,9 @@ from wbc import kernels
 from wbc.controller import compiled
 from wbc.controller.zmp_regulation import DelayRobustDamping
 from wbc.kernels import njit
+from wbc.sensing.zmp import ZmpEstimator
 from wbc.solver import compiled as solver_compiled
 from wbc.solver.recursive import RecursiveSolver, StackLevel, solve_in_range
-from wbc.solver.stacked import stacked_buffers
 from wbc.tasks import compiled as task_compiled
 from wbc.tasks.com import ComTask
 from wbc.tasks.joint_limits import JointLimitTask
@@ -42,40 +42,63 @@ from wbc.tasks.relative_foot_pose import RelativeFootPoseTask
 
 if TYPE_CHECKING:
     from wbc.controller.controller import WholeBodyController
-    from wbc.sensing.zmp import ZmpMeasurement
 
-__all__ = ["FusedPaperTick", "paper_tick"]
+__all__ = ["FusedPaperTick", "paper_tick", "work_size"]
 
 _F64 = np.dtype(np.float64)
 _ZERO2 = np.zeros(2)
+_ZERO2.flags.writeable = False  # as the estimator's (one compiled signature)
+_NO_FORCES = np.zeros(0)
+_NO_SENSORS = np.zeros((0, 2))
+_NO_SENSORS.flags.writeable = False
+_NO_ZMP = (_NO_SENSORS, _NO_SENSORS, 0.0, 0.0, 0.0, np.zeros(9))
 _SHAPE3 = (3,)
 
 
 @njit
-def paper_tick(kin_buf, ref, feet_Rd, feet_pd, feet_gain, feet_velocity, feet_dt, feet_error,
-               feet_e, copy, pos, vel, desired, velocity, planned, first, relative, zmp_error,
-               zmp_valid, dt, started, reg_p, reg_s, com_gain, com_dt, com_error, injection, com_e,
-               limit, held, held_set, q_med, minus_beta, scale, jl_error, J, e, offsets, state,
-               rows, damping, threshold, rank_tol, q, lower, upper, lock, q_prev, max_step,
-               q_ref, dq_out):
-    """One tick of the paper's stack after the kinematics (``kin_buf``: the buffer of
-    ``Kinematics``' compiled update, [CoM, J_com, per sole R, p, J]; ``ref`` the reference
-    sole's index). Returns (status, joints held, joints clamped, speed scale):
+def paper_tick(ref, estimate, fl, fr, neg_tol, f_limit, min_load, zmp_error, zmp_valid,
+               feet_Rd, feet_pd, feet_gain, feet_velocity, feet_dt, feet_error, copy, pos, vel,
+               desired, velocity, planned, first, dt, started, com_gain, com_dt, com_error,
+               injection, limit, held, held_set, q_med, minus_beta, jl_error, damping,
+               threshold, rank_tol, q, lower, upper, q_ref, dq_out, kin_buf, pos_l, pos_r,
+               zmp_buf, feet_e, relative, com_e, reg_p, reg_s, scale, work, q_prev, max_step):
+    """One tick of the paper's stack after Pinocchio's pass and the kinematics' compiled
+    update (``kin_buf``: its buffer, [CoM, J_com, per sole R, p, J]; ``ref`` the reference
+    sole's index). Returns (status, ZMP code, joints held, joints clamped, speed scale):
 
+    - status 3: the foot forces ``fl``, ``fr`` need the estimator's fault analysis
+      (``kernels.zmp_estimate`` returned −1, its buffer ``zmp_buf`` written); nothing else.
     - status 2: the CoM reference ``pos``, ``vel`` (copied into ``desired``, ``velocity``
-      if ``copy``) is not finite; nothing written.
+      if ``copy``) is not finite; nothing but the ZMP estimate written.
     - status 1: the task outputs are written (as each task's ``compute`` writes them; the
       new target in ``desired``, ``velocity``) and the solve needs the reference.
-    - status 0: the whole tick: Δq in ``state[:n]``, the command in ``q_ref`` (as
+    - status 0: the whole tick: the command in ``q_ref``, Δq in ``dq_out`` (as
       ``apply_limits``).
 
-    ``first``: ``planned`` starts at the target (the CoM task's first tick), else it moves by
-    ``velocity · dt``; ``started`` False: the regulator's first sample (it initialises its
-    velocity filter); ``limit`` ≤ 0: no reference governor.
+    ``work``: the stacked rows and the solver's state and scratch (`work_size`).
+
+    ``estimate``: the ZMP from ``fl``, ``fr`` into ``zmp_buf`` (its code returned), else
+    the given ``zmp_error`` and ``zmp_valid``. ``first``: ``planned`` starts at the target
+    (the CoM task's first tick), else it moves by ``velocity · dt``; ``started`` False: the
+    regulator's first sample (it initialises its velocity filter); ``limit`` ≤ 0: no
+    reference governor.
     """
-    if copy and not kernels.copy_finite(pos, vel, desired, velocity):
-        return 2, 0, 0, 1.0
     n = q.shape[0]
+    code = 0
+    if estimate:
+        o = 3 + 3 * n
+        R_l = kin_buf[o : o + 9].reshape((3, 3))
+        R_r = kin_buf[o + 12 + 6 * n : o + 21 + 6 * n].reshape((3, 3))
+        code = kernels.zmp_estimate(fl, fr, pos_l, pos_r, R_l, R_r, neg_tol, f_limit, min_load,
+                                    zmp_buf)
+        if code < 0:
+            return 3, code, 0, 0, 1.0
+        zmp_valid = code != 0
+    err = np.empty(2)  # the regulator's input (the estimator's error views are read-only)
+    for i in range(2):
+        err[i] = zmp_buf[7 + i] if estimate else zmp_error[i]
+    if copy and not kernels.copy_finite(pos, vel, desired, velocity):
+        return 2, code, 0, 0, 1.0
     com = kin_buf[0:3]
     Jcom = kin_buf[3 : 3 + 3 * n].reshape((3, n))
     o = 3 + 3 * n + (1 - ref) * (12 + 6 * n)  # the other sole, relative to the reference
@@ -93,7 +116,7 @@ def paper_tick(kin_buf, ref, feet_Rd, feet_pd, feet_gain, feet_velocity, feet_dt
     if not started:
         reg_s[4] = relative[0]
         reg_s[5] = relative[1]
-    kernels.delay_robust_damping_update(relative, zmp_error, zmp_valid, dt, reg_p, reg_s)
+    kernels.delay_robust_damping_update(relative, err, zmp_valid, dt, reg_p, reg_s)
     task_compiled.com_task(desired, com, reg_s[0:2], True, com_gain, velocity, com_dt,
                            com_error, injection, com_e)
     if limit > 0.0:  # ComTask._clip_error
@@ -105,6 +128,13 @@ def paper_tick(kin_buf, ref, feet_Rd, feet_pd, feet_gain, feet_velocity, feet_dt
             task_compiled.com_governor(com_error, desired, injection, com_gain, velocity,
                                        com_dt, limit, held, held_set, com_e)
     task_compiled.joint_limit_error(q, q_med, minus_beta, scale, jl_error)
+    rows = 9 + n  # the task rows and a lock level of up to n
+    J = work[: 9 * n].reshape((9, n))
+    e = work[9 * n : 9 * n + 9]
+    o = 9 * n + 9
+    lock = work[o : o + n * n + 2 * n]
+    state = work[o + n * n + 2 * n :]
+    offsets = np.empty(3, np.int64)
     offsets[0] = 0
     offsets[1] = 6
     offsets[2] = 9
@@ -118,13 +148,22 @@ def paper_tick(kin_buf, ref, feet_Rd, feet_pd, feet_gain, feet_velocity, feet_dt
     for i in range(3):
         e[6 + i] = com_e[i]
     status, nheld = solver_compiled.solve_stack(
-        J[:9], e[:9], offsets[:3], jl_error, True, state, rows, damping, threshold, rank_tol,
-        True, q, lower, upper, lock)
+        J, e, offsets, jl_error, True, state, rows, damping, threshold, rank_tol, True, q,
+        lower, upper, lock)
     if status != 0:
-        return 1, 0, 0, 1.0
+        return 1, code, 0, 0, 1.0
     saturated, speed = compiled.apply_limits(q, state[:n], lower, upper, q_prev, max_step,
                                              q_ref, dq_out)
-    return 0, nheld, saturated, speed
+    return 0, code, nheld, saturated, speed
+
+
+def work_size(n: int) -> int:
+    """The length of `paper_tick`'s ``work``: 9 task rows (n,) and their errors, the range
+    lock's scratch (n² + 2n), the solver's state for 9 + n rows in levels of up to n rows
+    (`RecursiveSolver`'s layout: Δq, the two row stacks, the level scratch)."""
+    rows = 9 + n
+    return 9 * n + 9 + n * n + 2 * n + n + 2 * rows * n + max(
+        n * (rows + 4 * n) + 1, 2 * n + rows)
 
 
 class FusedPaperTick:
@@ -142,6 +181,24 @@ class FusedPaperTick:
                  limits: JointLimitTask):
         self.stack = ctrl._tasks
         self.feet, self.com, self.limits = feet, com, limits
+        self._work = np.empty(work_size(ctrl.robot.n))
+        self._packed: tuple = ()
+        self._packed_for: tuple = ()
+
+    def _pack(self, ctrl: WholeBodyController, regulator: DelayRobustDamping,
+              estimator: ZmpEstimator | None) -> tuple:
+        """The kernel's last arguments: arrays that their objects assign once, when built
+        (private), packed for this regulator and estimator (None: no estimate)."""
+        key = (regulator, estimator)
+        if self._packed_for != key:
+            pos_l, pos_r, _, _, _, zmp_buf = (_NO_ZMP if estimator is None
+                                               else estimator.shared_inputs())
+            self._packed = (ctrl.kin._buf, pos_l, pos_r, zmp_buf, self.feet._e,
+                            self.com._relative, self.com._e, regulator._params,
+                            regulator._state, self.limits._scale, self._work,
+                            ctrl._q_ref_prev, ctrl._max_step)
+            self._packed_for = key
+        return self._packed
 
     @classmethod
     def build(cls, ctrl: WholeBodyController) -> FusedPaperTick | None:
@@ -157,25 +214,39 @@ class FusedPaperTick:
         return cls(ctrl, feet, com, limits)
 
     def step(self, ctrl: WholeBodyController, t: float, q: np.ndarray,
-             zmp: ZmpMeasurement | None, forces: Mapping[str, np.ndarray] | None) -> bool:
-        """The tick after the kinematics and the ZMP estimate, into ``ctrl`` (its command, its
+             forces: Mapping[str, np.ndarray] | None) -> bool:
+        """The tick after the kinematics, into ``ctrl`` (its ZMP measurement, its command, its
         `TickInfo`); False if this stack or state needs the ordinary tick (nothing done)."""
         feet, com, limits = self.feet, self.com, self.limits
         solver = ctrl.solver
         regulator = com._active
+        estimator = ctrl.zmp_estimator
         if (ctrl._tasks is not self.stack or ctrl._old_tasks is not None
                 or ctrl._start is not None or ctrl.sag_compensation is not None
                 or solver.limit_margin > 0.0 or not solver.jit
                 or type(regulator) is not DelayRobustDamping or not regulator.jit
                 or com.align_to_support is not None or com._rows != 3
                 or feet._weight != 1.0 or com._weight != 1.0 or limits._weight != 1.0
-                or feet.p_desired is None or feet.R_desired is None):
+                or feet.p_desired is None or feet.R_desired is None
+                or (com.reference is None and com.desired is None)):
             return False
+        ctx, info, kin = ctrl._ctx, ctrl.info, ctrl.kin
+        zmp = None
+        estimate = False
+        fl = fr = _NO_FORCES
+        if forces is not None:
+            if type(forces) is dict and type(estimator) is ZmpEstimator and estimator.jit:
+                fl, fr = forces.get("left"), forces.get("right")
+                k_l, k_r = estimator._k_l, estimator._k_r
+                estimate = (type(fl) is np.ndarray and fl.dtype is _F64 and fl.shape == (k_l,)
+                            and type(fr) is np.ndarray and fr.dtype is _F64
+                            and fr.shape == (k_r,) and fl.flags.carray and fr.flags.carray)
+            if not estimate:  # the ordinary estimate (conversions, checks, a stand-in)
+                fl = fr = _NO_FORCES
+                zmp = ctx.zmp = info.zmp = ctrl._measure_zmp(forces)
         reference = com.reference
         copy = False
         if reference is None:
-            if com.desired is None:
-                return False
             pos = desired = com.desired
             vel = velocity = com.velocity
         else:
@@ -189,32 +260,47 @@ class FusedPaperTick:
                     vel = velocity = com.velocity
                 else:
                     desired, velocity, copy = np.empty(3), np.empty(3), True
-            except Exception:
-                feet.compute(ctrl.kin, ctrl._ctx)  # its error is this tick's, as there
+            except Exception:  # the ZMP and the feet error are this tick's, as there
+                if estimate:
+                    ctx.zmp = info.zmp = ctrl._measure_zmp(forces)
+                feet.compute(kin, ctx)
                 raise
         planned = com._planned
         first = planned is None
         if first:
             planned = np.empty(3)
-        if zmp is not None and zmp.valid:
-            zmp_error, zmp_valid = zmp.error, True
-        else:
-            zmp_error, zmp_valid = _ZERO2, False
-        ctx = ctrl._ctx
         dt = ctx.dt
-        robot, info, kin = ctrl.robot, ctrl.info, ctrl.kin
-        J, e, offsets, state, rows, lock = stacked_buffers(solver, 9, 2)
+        robot = ctrl.robot
         limit = com.max_error
-        status, held, saturated, speed = paper_tick(
-            kin._buf, kin._ref_index, feet.R_desired, feet.p_desired, feet._gain,
-            feet.velocity, dt + feet.lead, feet.error, feet._e, copy, pos, vel, desired,
-            velocity, planned, first, com._relative, zmp_error, zmp_valid, dt,
-            regulator._started, regulator._params,
-            regulator._state, com._gain, dt + com.lead, com.error, com.injection, com._e,
-            0.0 if limit is None else limit, com._held, com._held_set, limits.q_med,
-            -limits._beta, limits._scale, limits.error, J, e, offsets, state, rows,
-            solver.damping, solver.threshold, solver.rank_tol, q, robot.lower, robot.upper,
-            lock, ctrl._q_ref_prev, ctrl._max_step, ctrl.q_ref, info.dq)
+        if estimate:
+            _, _, neg_tol, f_limit, min_load, _ = estimator.shared_inputs()
+        else:
+            neg_tol = f_limit = min_load = 0.0
+        while True:
+            if estimate:
+                zmp_error, zmp_valid = _ZERO2, False
+            elif zmp is not None and zmp.valid:
+                zmp_error, zmp_valid = zmp.error, True
+            else:
+                zmp_error, zmp_valid = _ZERO2, False
+            status, code, held, saturated, speed = paper_tick(
+                kin._ref_index, estimate, fl, fr, neg_tol, f_limit, min_load, zmp_error,
+                zmp_valid, feet.R_desired, feet.p_desired, feet._gain, feet.velocity,
+                dt + feet.lead, feet.error, copy, pos, vel, desired, velocity, planned, first,
+                dt, regulator._started, com._gain, dt + com.lead, com.error, com.injection,
+                0.0 if limit is None else limit, com._held, com._held_set, limits.q_med,
+                -limits._beta, limits.error, solver.damping, solver.threshold,
+                solver.rank_tol, q, robot.lower, robot.upper, ctrl.q_ref, info.dq,
+                *self._pack(ctrl, regulator, estimator if estimate else None))
+            if status != 3:
+                break
+            # faulty readings: the estimator's own analysis, then the kernel without it
+            estimate = False
+            zmp = ctx.zmp = info.zmp = ctrl._measure_zmp(forces)
+        if estimate:
+            zmp = ctx.zmp = info.zmp = estimator.shared_measurement(code)
+        elif forces is None:
+            ctx.zmp = info.zmp = None
         if status == 2:
             feet.compute(kin, ctx)
             com.set_target(pos, vel)  # raises the ordinary tick's error

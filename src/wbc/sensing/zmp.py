@@ -290,8 +290,21 @@ class ZmpEstimator:
         )
         if code < 0:
             return self.update(fl, fr, R_left, R_right)
+        return self.shared_measurement(code)
+
+    def shared_inputs(self) -> tuple:
+        """``(sensor positions left, right, negative tolerance, force limit, min load, out)``:
+        what ``kernels.zmp_estimate`` takes besides the forces and rotations, ``out`` the
+        shared measurement's buffer; for a caller that runs it inside its own kernel and then
+        calls `shared_measurement` with its code."""
+        return (self._pos_l, self._pos_r, self.negative_tolerance, self._limit, self.min_load,
+                self._shared_buf)
+
+    def shared_measurement(self, code: int) -> ZmpMeasurement:
+        """The shared measurement of `update_shared` from its buffer, just written by
+        ``kernels.zmp_estimate`` with the (non-negative) ``code`` it returned."""
         m = self._shared
-        _, _, wl, _, _, wr, alpha, _, _ = buf.tolist()
+        _, _, wl, _, _, wr, alpha, _, _ = self._shared_buf.tolist()
         _SET_W_LEFT(m, wl)
         _SET_W_RIGHT(m, wr)
         _SET_ALPHA(m, alpha)
