@@ -43,7 +43,7 @@ from wbc.tasks.relative_foot_pose import RelativeFootPoseTask
 if TYPE_CHECKING:
     from wbc.controller.controller import WholeBodyController
 
-__all__ = ["FusedPaperTick", "paper_tick", "work_size"]
+__all__ = ["PACKED", "FusedPaperTick", "paper_tick", "work_size"]
 
 _F64 = np.dtype(np.float64)
 _ZERO2 = np.zeros(2)
@@ -55,13 +55,41 @@ _NO_ZMP = (_NO_SENSORS, _NO_SENSORS, 0.0, 0.0, 0.0, np.zeros(9))
 _SHAPE3 = (3,)
 
 
+PACKED = ("kinematics buffer", "left sensors", "right sensors", "ZMP buffer", "feet e",
+          "CoM relative", "CoM e", "regulator parameters", "regulator state",
+          "joint-limit scale", "work", "previous command", "max step")
+"""The arrays `paper_tick` takes by address, in order."""
+
+if kernels.HAVE_NUMBA:
+    from numba import carray, types
+    from numba.core import cgutils
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def _voidptr(typingctx, address):
+        """An int64 address as a pointer (for ``carray``)."""
+
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], cgutils.voidptr_t)
+
+        return types.voidptr(types.int64), codegen
+
+    @njit
+    def _view(packed, k):
+        """The float64 array number ``k`` of ``packed`` ([address, size] pairs)."""
+        return carray(_voidptr(packed[2 * k]), packed[2 * k + 1], np.float64)
+
+else:  # pragma: no cover - exercised only where numba is absent (the fused tick is off)
+    def _view(packed, k):
+        raise NotImplementedError
+
+
 @njit
 def paper_tick(ref, estimate, fl, fr, neg_tol, f_limit, min_load, zmp_error, zmp_valid,
                feet_Rd, feet_pd, feet_gain, feet_velocity, feet_dt, feet_error, copy, pos, vel,
                desired, velocity, planned, first, dt, started, com_gain, com_dt, com_error,
                injection, limit, held, held_set, q_med, minus_beta, jl_error, damping,
-               threshold, rank_tol, q, lower, upper, q_ref, dq_out, kin_buf, pos_l, pos_r,
-               zmp_buf, feet_e, relative, com_e, reg_p, reg_s, scale, work, q_prev, max_step):
+               threshold, rank_tol, q, lower, upper, q_ref, dq_out, packed):
     """One tick of the paper's stack after Pinocchio's pass and the kinematics' compiled
     update (``kin_buf``: its buffer, [CoM, J_com, per sole R, p, J]; ``ref`` the reference
     sole's index). Returns (status, ZMP code, joints held, joints clamped, speed scale):
@@ -75,7 +103,9 @@ def paper_tick(ref, estimate, fl, fr, neg_tol, f_limit, min_load, zmp_error, zmp
     - status 0: the whole tick: the command in ``q_ref``, Δq in ``dq_out`` (as
       ``apply_limits``).
 
-    ``work``: the stacked rows and the solver's state and scratch (`work_size`).
+    ``packed``: the addresses and sizes of the arrays that their objects assign once
+    (`FusedPaperTick._pack`, in `PACKED` order); ``work`` among them: the stacked rows and
+    the solver's state and scratch (`work_size`).
 
     ``estimate``: the ZMP from ``fl``, ``fr`` into ``zmp_buf`` (its code returned), else
     the given ``zmp_error`` and ``zmp_valid``. ``first``: ``planned`` starts at the target
@@ -84,6 +114,14 @@ def paper_tick(ref, estimate, fl, fr, neg_tol, f_limit, min_load, zmp_error, zmp
     reference governor.
     """
     n = q.shape[0]
+    kin_buf, pos_l, pos_r, zmp_buf = (_view(packed, 0), _view(packed, 1), _view(packed, 2),
+                                      _view(packed, 3))
+    pos_l = pos_l.reshape((pos_l.shape[0] // 2, 2))
+    pos_r = pos_r.reshape((pos_r.shape[0] // 2, 2))
+    feet_e, relative, com_e = _view(packed, 4), _view(packed, 5), _view(packed, 6)
+    reg_p, reg_s, scale, work = (_view(packed, 7), _view(packed, 8), _view(packed, 9),
+                                 _view(packed, 10))
+    q_prev, max_step = _view(packed, 11), _view(packed, 12)
     code = 0
     if estimate:
         o = 3 + 3 * n
@@ -193,12 +231,18 @@ class FusedPaperTick:
         if self._packed_for != key:
             pos_l, pos_r, _, _, _, zmp_buf = (_NO_ZMP if estimator is None
                                                else estimator.shared_inputs())
-            self._packed = (ctrl.kin._buf, pos_l, pos_r, zmp_buf, self.feet._e,
-                            self.com._relative, self.com._e, regulator._params,
-                            regulator._state, self.limits._scale, self._work,
-                            ctrl._q_ref_prev, ctrl._max_step)
+            arrays = (ctrl.kin._buf, pos_l, pos_r, zmp_buf, self.feet._e, self.com._relative,
+                      self.com._e, regulator._params, regulator._state, self.limits._scale,
+                      self._work, ctrl._q_ref_prev, ctrl._max_step)
+            for a in arrays:  # what the kernel's views assume
+                if not (a.dtype == _F64 and a.flags.c_contiguous):
+                    raise TypeError("the fused tick's arrays must be C-contiguous float64")
+            # numba unboxes each array argument (≈ 0.08 µs); addresses go in one array. The
+            # arrays stay alive with this tuple, and their objects never reassign them.
+            self._packed = (np.array([x for a in arrays for x in (a.ctypes.data, a.size)],
+                                     dtype=np.int64), arrays)
             self._packed_for = key
-        return self._packed
+        return self._packed[0]
 
     @classmethod
     def build(cls, ctrl: WholeBodyController) -> FusedPaperTick | None:
@@ -291,7 +335,7 @@ class FusedPaperTick:
                 0.0 if limit is None else limit, com._held, com._held_set, limits.q_med,
                 -limits._beta, limits.error, solver.damping, solver.threshold,
                 solver.rank_tol, q, robot.lower, robot.upper, ctrl.q_ref, info.dq,
-                *self._pack(ctrl, regulator, estimator if estimate else None))
+                self._pack(ctrl, regulator, estimator if estimate else None))
             if status != 3:
                 break
             # faulty readings: the estimator's own analysis, then the kernel without it
