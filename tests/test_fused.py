@@ -60,6 +60,14 @@ def _run(robot, ctrl, seed, ticks, forces, reference, record):
         com.reference = SquatReference(com.desired.copy(), 0.04, 2.0)
     elif reference == "list":  # not an array: converted by set_target
         com.reference = lambda t: ([0.0, 0.0, com.desired[2]], [0.0, 0.0, 0.0])
+    elif reference == "reads":  # reads this tick's ZMP measurement and kinematics
+
+        def reads(t):
+            zmp = ctrl.info.zmp
+            shift = np.zeros(3) if zmp is None else np.append(0.1 * zmp.error, 0.0)
+            return ctrl.kin.com() + 0.01 * shift + 1e-3, np.zeros(3)
+
+        com.reference = reads
     out = []
     for k in range(ticks):
         q = q + 2e-3 * rng.standard_normal(robot.n)
@@ -80,7 +88,8 @@ def _record(ctrl, q):
 
 
 CASES = [("squat", "both", None), ("squat", "none", None), ("fixed", "lifted", None),
-         ("squat", "both", 0.004), ("list", "both", 0.002)]
+         ("squat", "both", 0.004), ("list", "both", 0.002), ("reads", "both", None),
+         ("reads", "lifted", 0.003)]
 
 
 @pytest.mark.parametrize(("reference", "forces", "max_error"), CASES)
@@ -127,7 +136,7 @@ def test_states_the_fused_tick_leaves_to_the_ordinary_one(robot, state):
         runs.append(np.array(_run(robot, ctrl, 3, 150, "both", "squat", record)))
         if use:
             assert ctrl.info.timings_ns["limits"] != 0  # the ordinary tick ran
-            assert not ctrl._fused.step(ctrl, 0.2, robot.posture(), None)
+            assert not ctrl._fused.ready(ctrl)
     assert np.abs(runs[0] - runs[1]).max() <= TOL
 
 

@@ -55,8 +55,8 @@ class TickInfo:
 
     ``timings_ns``: duration of each stage of ``STAGES`` [ns] ("solve" includes the range
     check, "limits" the sag offsets, the start fade and the command limits; on the paper
-    stack's fused tick, `wbc.controller.fused`, "tasks" is the whole tick after the
-    kinematics, "solve" and "limits" 0);
+    stack's fused tick, `wbc.controller.fused`, "kinematics" is Pinocchio's pass alone,
+    "tasks" the whole tick after it, "solve" and "limits" 0);
     ``saturated``: joints whose command was clamped by a position limit this tick;
     ``range_locked``: joints held at their range limit by a lock level of the solver this
     tick (``RecursiveSolver.solve_in_range``; a joint the step leaves its range by rounding
@@ -407,16 +407,14 @@ class WholeBodyController:
             return self.q_ref
         elapsed = t - self.t
         self.t = t
-        t0 = _now()
-        self.kin.update_checked(arr)
-        t1 = _now()
-
         ctx = self._ctx
         ctx.t = t
         # a late or missed tick: integrate over the real elapsed time (the period otherwise)
         ctx.dt = elapsed if 0.0 < elapsed <= 0.1 else self.dt
         fused = self._fused
-        if fused is not None and fused.step(self, t, arr, forces):
+        if fused is not None and fused.ready(self):  # the paper stack: one compiled call
+            t0 = _now()
+            t1 = fused.step(self, t, arr, forces)
             t2 = _now()
             timings = info.timings_ns
             timings["kinematics"] = t1 - t0
@@ -424,6 +422,9 @@ class WholeBodyController:
             timings["solve"] = 0
             timings["limits"] = 0
             return self.q_ref
+        t0 = _now()
+        self.kin.update_checked(arr)
+        t1 = _now()
         ctx.zmp = info.zmp = self._measure_zmp(forces)
         kin = self.kin
         if self._old_tasks is None:  # no blend: each task once, no bookkeeping

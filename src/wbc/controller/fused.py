@@ -23,6 +23,7 @@ controller from the task rows the kernel wrote.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
@@ -30,8 +31,10 @@ import numpy as np
 
 from wbc import kernels
 from wbc.controller import compiled
+from wbc.controller.references import TIME_ONLY
 from wbc.controller.zmp_regulation import DelayRobustDamping
 from wbc.kernels import njit
+from wbc.model import compiled as model_compiled
 from wbc.sensing.zmp import ZmpEstimator
 from wbc.solver import compiled as solver_compiled
 from wbc.solver.recursive import RecursiveSolver, StackLevel, solve_in_range
@@ -53,12 +56,16 @@ _NO_SENSORS = np.zeros((0, 2))
 _NO_SENSORS.flags.writeable = False
 _NO_ZMP = (_NO_SENSORS, _NO_SENSORS, 0.0, 0.0, 0.0, np.zeros(9))
 _SHAPE3 = (3,)
+_now = time.perf_counter_ns
 
 
 PACKED = ("kinematics buffer", "left sensors", "right sensors", "ZMP buffer", "feet e",
           "CoM relative", "CoM e", "regulator parameters", "regulator state",
-          "joint-limit scale", "work", "previous command", "max step")
+          "joint-limit scale", "work", "previous command", "max step",
+          "Pinocchio's joint Jacobians", "its CoM Jacobian", "its CoM", "left sole R",
+          "left sole p", "right sole R", "right sole p", "support masks")
 """The arrays `paper_tick` takes by address, in order."""
+_COLUMN_MAJOR = (13, 14, 16, 18)  # Pinocchio's Eigen matrices: Fortran order
 
 if kernels.HAVE_NUMBA:
     from numba import carray, types
@@ -85,19 +92,21 @@ else:  # pragma: no cover - exercised only where numba is absent (the fused tick
 
 
 @njit
-def paper_tick(ref, estimate, fl, fr, neg_tol, f_limit, min_load, zmp_error, zmp_valid,
+def paper_tick(ref, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, zmp_error, zmp_valid,
                feet_Rd, feet_pd, feet_gain, feet_velocity, feet_dt, feet_error, copy, pos, vel,
                desired, velocity, planned, first, dt, started, com_gain, com_dt, com_error,
                injection, limit, held, held_set, q_med, minus_beta, jl_error, damping,
                threshold, rank_tol, q, lower, upper, q_ref, dq_out, packed):
-    """One tick of the paper's stack after Pinocchio's pass and the kinematics' compiled
-    update (``kin_buf``: its buffer, [CoM, J_com, per sole R, p, J]; ``ref`` the reference
-    sole's index). Returns (status, ZMP code, joints held, joints clamped, speed scale):
+    """One tick of the paper's stack after Pinocchio's pass: with ``kinematics``, first the
+    kinematics' compiled update (``Kinematics.update_reference``) into its buffer
+    (``kin_buf``: [CoM, J_com, per sole R, p, J]; ``ref`` the reference sole's index).
+    Returns (status, ZMP code, joints held, joints clamped, speed scale):
 
     - status 3: the foot forces ``fl``, ``fr`` need the estimator's fault analysis
-      (``kernels.zmp_estimate`` returned −1, its buffer ``zmp_buf`` written); nothing else.
+      (``kernels.zmp_estimate`` returned −1, its buffer ``zmp_buf`` written); nothing else
+      but the kinematics.
     - status 2: the CoM reference ``pos``, ``vel`` (copied into ``desired``, ``velocity``
-      if ``copy``) is not finite; nothing but the ZMP estimate written.
+      if ``copy``) is not finite; nothing but the kinematics and the ZMP estimate written.
     - status 1: the task outputs are written (as each task's ``compute`` writes them; the
       new target in ``desired``, ``velocity``) and the solve needs the reference.
     - status 0: the whole tick: the command in ``q_ref``, Δq in ``dq_out`` (as
@@ -122,6 +131,15 @@ def paper_tick(ref, estimate, fl, fr, neg_tol, f_limit, min_load, zmp_error, zmp
     reg_p, reg_s, scale, work = (_view(packed, 7), _view(packed, 8), _view(packed, 9),
                                  _view(packed, 10))
     q_prev, max_step = _view(packed, 11), _view(packed, 12)
+    if kinematics:
+        nv = n + 6
+        J_w = _view(packed, 13).reshape((nv, 6)).T  # Pinocchio's (column-major) matrices
+        Jcom_w = _view(packed, 14).reshape((nv, 3)).T
+        R_l = _view(packed, 16).reshape((3, 3)).T
+        R_r = _view(packed, 18).reshape((3, 3)).T
+        masks = _view(packed, 20).reshape((2, n))
+        model_compiled.reference_update(J_w, Jcom_w, _view(packed, 15), R_l, _view(packed, 17),
+                                        R_r, _view(packed, 19), masks, ref, kin_buf)
     code = 0
     if estimate:
         o = 3 + 3 * n
@@ -231,12 +249,16 @@ class FusedPaperTick:
         if self._packed_for != key:
             pos_l, pos_r, _, _, _, zmp_buf = (_NO_ZMP if estimator is None
                                                else estimator.shared_inputs())
-            arrays = (ctrl.kin._buf, pos_l, pos_r, zmp_buf, self.feet._e, self.com._relative,
+            J_w, Jcom_w, com_w, R_l, p_l, R_r, p_r, masks, buf = ctrl.kin.reference_arrays()
+            arrays = (buf, pos_l, pos_r, zmp_buf, self.feet._e, self.com._relative,
                       self.com._e, regulator._params, regulator._state, self.limits._scale,
-                      self._work, ctrl._q_ref_prev, ctrl._max_step)
-            for a in arrays:  # what the kernel's views assume
-                if not (a.dtype == _F64 and a.flags.c_contiguous):
-                    raise TypeError("the fused tick's arrays must be C-contiguous float64")
+                      self._work, ctrl._q_ref_prev, ctrl._max_step, J_w, Jcom_w, com_w, R_l,
+                      p_l, R_r, p_r, masks)
+            for k, a in enumerate(arrays):  # what the kernel's views assume
+                if not (a.dtype == _F64 and (a.flags.f_contiguous if k in _COLUMN_MAJOR
+                                             else a.flags.c_contiguous)):
+                    raise TypeError(f"the fused tick's {PACKED[k]} is not a contiguous "
+                                    "float64 array of the expected order")
             # numba unboxes each array argument (≈ 0.08 µs); addresses go in one array. The
             # arrays stay alive with this tuple, and their objects never reassign them.
             self._packed = (np.array([x for a in arrays for x in (a.ctypes.data, a.size)],
@@ -257,38 +279,61 @@ class FusedPaperTick:
             return None
         return cls(ctrl, feet, com, limits)
 
+    def ready(self, ctrl: WholeBodyController) -> bool:
+        """True if this tick can be fused: the stack is the one built for, with no blend, no
+        start fade, no sag compensation, the solver without the fade, the regulator compiled
+        and not gated, the CoM task 3-D without the support alignment, every weight 1, the
+        targets set. (Checked each tick: each can change between ticks.)"""
+        feet, com, limits = self.feet, self.com, self.limits
+        solver = ctrl.solver
+        regulator = com._active
+        return not (
+            ctrl._tasks is not self.stack or ctrl._old_tasks is not None
+            or ctrl._start is not None or ctrl.sag_compensation is not None
+            or solver.limit_margin > 0.0 or not solver.jit
+            or type(regulator) is not DelayRobustDamping or not regulator.jit
+            or com.align_to_support is not None or com._rows != 3
+            or feet._weight != 1.0 or com._weight != 1.0 or limits._weight != 1.0
+            or feet.p_desired is None or feet.R_desired is None
+            or (com.reference is None and com.desired is None))
+
     def step(self, ctrl: WholeBodyController, t: float, q: np.ndarray,
-             forces: Mapping[str, np.ndarray] | None) -> bool:
-        """The tick after the kinematics, into ``ctrl`` (its ZMP measurement, its command, its
-        `TickInfo`); False if this stack or state needs the ordinary tick (nothing done)."""
+             forces: Mapping[str, np.ndarray] | None) -> int:
+        """The tick from the kinematics on, into ``ctrl`` (its kinematics, ZMP measurement,
+        command, `TickInfo`), once `ready`; returns the time [ns] Pinocchio's pass ended.
+
+        A CoM reference of a `TIME_ONLY` kind (or none) is called before the kinematics'
+        reference-frame update and the ZMP estimate, which the kernel then runs; any other
+        is called after both, as in the ordinary tick (it may read them)."""
         feet, com, limits = self.feet, self.com, self.limits
         solver = ctrl.solver
         regulator = com._active
         estimator = ctrl.zmp_estimator
-        if (ctrl._tasks is not self.stack or ctrl._old_tasks is not None
-                or ctrl._start is not None or ctrl.sag_compensation is not None
-                or solver.limit_margin > 0.0 or not solver.jit
-                or type(regulator) is not DelayRobustDamping or not regulator.jit
-                or com.align_to_support is not None or com._rows != 3
-                or feet._weight != 1.0 or com._weight != 1.0 or limits._weight != 1.0
-                or feet.p_desired is None or feet.R_desired is None
-                or (com.reference is None and com.desired is None)):
-            return False
         ctx, info, kin = ctrl._ctx, ctrl.info, ctrl.kin
+        reference = com.reference
+        early = reference is None or type(reference) in TIME_ONLY
+        kin.update_checked(q, reference=not early)
+        t_kin = _now()
+        kinematics = early
         zmp = None
         estimate = False
         fl = fr = _NO_FORCES
         if forces is not None:
-            if type(forces) is dict and type(estimator) is ZmpEstimator and estimator.jit:
+            if (early and type(forces) is dict and type(estimator) is ZmpEstimator
+                    and estimator.jit):
                 fl, fr = forces.get("left"), forces.get("right")
                 k_l, k_r = estimator._k_l, estimator._k_r
                 estimate = (type(fl) is np.ndarray and fl.dtype is _F64 and fl.shape == (k_l,)
                             and type(fr) is np.ndarray and fr.dtype is _F64
                             and fr.shape == (k_r,) and fl.flags.carray and fr.flags.carray)
             if not estimate:  # the ordinary estimate (conversions, checks, a stand-in)
+                if kinematics:
+                    kin.update_reference()
+                    kinematics = False
                 fl = fr = _NO_FORCES
                 zmp = ctx.zmp = info.zmp = ctrl._measure_zmp(forces)
-        reference = com.reference
+        else:
+            ctx.zmp = info.zmp = None
         copy = False
         if reference is None:
             pos = desired = com.desired
@@ -304,7 +349,9 @@ class FusedPaperTick:
                     vel = velocity = com.velocity
                 else:
                     desired, velocity, copy = np.empty(3), np.empty(3), True
-            except Exception:  # the ZMP and the feet error are this tick's, as there
+            except Exception:  # the kinematics, ZMP and feet error are this tick's, as there
+                if kinematics:
+                    kin.update_reference()
                 if estimate:
                     ctx.zmp = info.zmp = ctrl._measure_zmp(forces)
                 feet.compute(kin, ctx)
@@ -328,7 +375,7 @@ class FusedPaperTick:
             else:
                 zmp_error, zmp_valid = _ZERO2, False
             status, code, held, saturated, speed = paper_tick(
-                kin._ref_index, estimate, fl, fr, neg_tol, f_limit, min_load, zmp_error,
+                kin._ref_index, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, zmp_error,
                 zmp_valid, feet.R_desired, feet.p_desired, feet._gain, feet.velocity,
                 dt + feet.lead, feet.error, copy, pos, vel, desired, velocity, planned, first,
                 dt, regulator._started, com._gain, dt + com.lead, com.error, com.injection,
@@ -339,16 +386,13 @@ class FusedPaperTick:
             if status != 3:
                 break
             # faulty readings: the estimator's own analysis, then the kernel without it
-            estimate = False
+            estimate = kinematics = False
             zmp = ctx.zmp = info.zmp = ctrl._measure_zmp(forces)
         if estimate:
             zmp = ctx.zmp = info.zmp = estimator.shared_measurement(code)
-        elif forces is None:
-            ctx.zmp = info.zmp = None
         if status == 2:
             feet.compute(kin, ctx)
             com.set_target(pos, vel)  # raises the ordinary tick's error
-            return False  # pragma: no cover - set_target raised
         com.desired, com.velocity = desired, velocity
         com._planned = planned
         regulator._started = True
@@ -362,8 +406,8 @@ class FusedPaperTick:
                 levels, solver.n, q, robot.lower, robot.upper, solver.damping,
                 solver.threshold, solver.rank_tol)
             ctrl._finish(t, q, dq, forces)
-            return True
+            return t_kin
         info.range_locked = held
         info.saturated = saturated
         info.speed_scale = speed
-        return True
+        return t_kin

@@ -61,3 +61,9 @@ class SquatReference:
         self._position[2] = float(self.start[2]) - a + a * math.cos(phase)
         self._velocity[2] = -a * w * math.sin(phase) if t > self.t0 else 0.0
         return self._position, self._velocity
+
+
+TIME_ONLY = (ConstantReference, SquatReference)
+"""CoM references that read nothing but ``t`` (no controller state): the paper stack's
+fused tick (`wbc.controller.fused`) calls them before its kinematics and ZMP estimate, any
+other reference after both, as the ordinary tick does."""

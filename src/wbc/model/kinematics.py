@@ -153,8 +153,11 @@ class Kinematics:
         """Run the kinematics for joint vector ``q`` [rad], shape (n,)."""
         self.update_checked(self.robot.check_q(q))
 
-    def update_checked(self, q: np.ndarray) -> None:
-        """``update`` for a ``q`` already checked: float array (n,), finite."""
+    def update_checked(self, q: np.ndarray, reference: bool = True) -> None:
+        """``update`` for a ``q`` already checked: float array (n,), finite. ``reference``
+        False (compiled path): Pinocchio's pass alone, the caller runs the reference-frame
+        kernel (``compiled.reference_update`` on `reference_arrays`, or `update_reference`)
+        before any query (`wbc.controller.fused` runs it inside its own kernel)."""
         model, data = self.model, self.data
         if self.jit:
             compiled.copy_q(q, self.q, self._q_full)
@@ -162,11 +165,8 @@ class Kinematics:
             pin.jacobianCenterOfMass(model, data, self._q_full, False)
             pin.updateFramePlacements(model, data)
             self._updated = True
-            R_l, p_l, R_r, p_r = self._sole_views
-            compiled.reference_update(
-                self._J_world, self._Jcom_world, self._com_world, R_l, p_l, R_r, p_r,
-                self._masks, self._ref_index, self._buf,
-            )
+            if reference:
+                self.update_reference()
             # the caches hold the soles' buffers (rewritten in place) and any other frame
             # queried since the last update, which is stale now
             if len(self._poses) != 2 or len(self._jacobians) != 2:
@@ -182,6 +182,23 @@ class Kinematics:
         self._poses.clear()
         self._updated = True
         self._cache_reference()
+
+    def update_reference(self) -> None:
+        """Compiled path: the CoM and both soles in the reference sole frame from the last
+        Pinocchio pass (what ``update_checked(q, reference=False)`` left out)."""
+        R_l, p_l, R_r, p_r = self._sole_views
+        compiled.reference_update(
+            self._J_world, self._Jcom_world, self._com_world, R_l, p_l, R_r, p_r,
+            self._masks, self._ref_index, self._buf,
+        )
+
+    def reference_arrays(self) -> tuple[np.ndarray, ...]:
+        """Compiled path: the arrays of ``compiled.reference_update`` but the reference index,
+        in its order (Pinocchio's joint and CoM Jacobians, CoM, the soles' world R, p, the
+        support masks, the output buffer); each the same array for the object's life."""
+        R_l, p_l, R_r, p_r = self._sole_views
+        return (self._J_world, self._Jcom_world, self._com_world, R_l, p_l, R_r, p_r,
+                self._masks, self._buf)
 
     def _cache_reference(self) -> None:
         if self.jit:
