@@ -136,7 +136,7 @@ def test_states_the_fused_tick_leaves_to_the_ordinary_one(robot, state):
         runs.append(np.array(_run(robot, ctrl, 3, 150, "both", "squat", record)))
         if use:
             assert ctrl.info.timings_ns["limits"] != 0  # the ordinary tick ran
-            assert not ctrl._fused.ready(ctrl)
+            assert ctrl._fused.step(ctrl, 0.2, robot.posture(), None) == 0
     assert np.abs(runs[0] - runs[1]).max() <= TOL
 
 

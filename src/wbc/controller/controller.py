@@ -412,9 +412,8 @@ class WholeBodyController:
         # a late or missed tick: integrate over the real elapsed time (the period otherwise)
         ctx.dt = elapsed if 0.0 < elapsed <= 0.1 else self.dt
         fused = self._fused
-        if fused is not None and fused.ready(self):  # the paper stack: one compiled call
-            t0 = _now()
-            t1 = fused.step(self, t, arr, forces)
+        t0 = _now()
+        if fused is not None and (t1 := fused.step(self, t, arr, forces)):  # one compiled call
             t2 = _now()
             timings = info.timings_ns
             timings["kinematics"] = t1 - t0
@@ -422,7 +421,6 @@ class WholeBodyController:
             timings["solve"] = 0
             timings["limits"] = 0
             return self.q_ref
-        t0 = _now()
         self.kin.update_checked(arr)
         t1 = _now()
         ctx.zmp = info.zmp = self._measure_zmp(forces)

@@ -1,24 +1,29 @@
-"""The paper's stack in one compiled call after the kinematics: tasks, solve and limits.
+"""The paper's stack in one compiled call after Pinocchio's pass: kinematics, ZMP, tasks,
+solve and limits.
 
 For the three tasks of `paper_stack` (relative feet pose ≻ CoM with the damping ZMP
 regulator ≻ joint-limit gradient), `paper_tick` does in one kernel what the controller's
-tick does in about ten calls and the Python between them: the feet task's error, the CoM
-target from its reference, the regulator's update and the CoM task's error (with the
-reference governor), the joint-limit task's error, their rows stacked into the solver's
-buffers, the recursive solve with the range lock, and the command limits. Each step is the
-kernel the ordinary tick calls (``wbc.tasks.compiled``, ``kernels``,
-``wbc.solver.compiled.solve_stack``, ``wbc.controller.compiled.apply_limits``), in the same
-order on the same buffers: the same values to the last bit, and the tasks, the regulator
-and the solver are left as their own code leaves them.
+tick does in about ten calls and the Python between them: the CoM and soles in the reference
+sole frame, the ZMP estimate, the feet task's error, the CoM target from its reference, the
+regulator's update and the CoM task's error (with the reference governor), the joint-limit
+task's error, their rows stacked, the recursive solve with the range lock, and the command
+limits. Each step is the kernel the ordinary tick calls (``wbc.model.compiled``,
+``kernels``, ``wbc.tasks.compiled``, ``wbc.solver.compiled.solve_stack``,
+``wbc.controller.compiled.apply_limits``), in the same order on the same inputs: the same
+values to the last bit, and the kinematics, the estimator's shared measurement, the tasks
+and the regulator are left as their own code leaves them (the solver's own buffers are not
+used: the fused tick has its own).
 
-Why: the interpreter and numba's dispatch (≈ 0.1 µs per array argument) between those calls
-cost more than the arithmetic (README, "Speed").
+Why: the interpreter and numba's dispatch (≈ 0.08 µs per array argument) between those
+calls cost more than the arithmetic (README, "Speed"); the arrays that their objects assign
+once go to the kernel as addresses in one int64 array.
 
-`FusedPaperTick.step` runs it when the stack is that one as built (every check of the
+`FusedPaperTick.step` runs it when the stack is that one as built; every check of the
 ordinary path that can fail is made before the kernel, in Python, or by the kernel before it
-writes anything); otherwise it returns False and the controller runs the ordinary tick. A
-solve that needs the NumPy reference (a status of the kernels) is finished by the
-controller from the task rows the kernel wrote.
+writes anything (faulty foot forces go to the estimator's own analysis, a raising reference
+leaves the kinematics, the ZMP and the feet error of this tick, as there); otherwise it
+returns 0 and the controller runs the ordinary tick. A solve that needs the NumPy reference
+(a status of the kernels) is finished by the controller from the task rows the kernel wrote.
 """
 
 from __future__ import annotations
@@ -230,7 +235,7 @@ class FusedPaperTick:
     Built for a stack (`build`, None for any other); `step` checks on each tick what may
     have changed since (weights, targets, the regulator's gate, the support alignment, the
     solver's fade, a blend, the start fade, the sag compensation) and runs the kernel, or
-    returns False (nothing done) for the ordinary tick.
+    returns 0 (nothing done) for the ordinary tick.
     """
 
     def __init__(self, ctrl: WholeBodyController, feet: RelativeFootPoseTask, com: ComTask,
@@ -238,33 +243,32 @@ class FusedPaperTick:
         self.stack = ctrl._tasks
         self.feet, self.com, self.limits = feet, com, limits
         self._work = np.empty(work_size(ctrl.robot.n))
-        self._packed: tuple = ()
-        self._packed_for: tuple = ()
+        self._arrays: tuple = ()
+        self._packed: tuple = (None, None, None)
 
     def _pack(self, ctrl: WholeBodyController, regulator: DelayRobustDamping,
-              estimator: ZmpEstimator | None) -> tuple:
-        """The kernel's last arguments: arrays that their objects assign once, when built
-        (private), packed for this regulator and estimator (None: no estimate)."""
-        key = (regulator, estimator)
-        if self._packed_for != key:
-            pos_l, pos_r, _, _, _, zmp_buf = (_NO_ZMP if estimator is None
-                                               else estimator.shared_inputs())
-            J_w, Jcom_w, com_w, R_l, p_l, R_r, p_r, masks, buf = ctrl.kin.reference_arrays()
-            arrays = (buf, pos_l, pos_r, zmp_buf, self.feet._e, self.com._relative,
-                      self.com._e, regulator._params, regulator._state, self.limits._scale,
-                      self._work, ctrl._q_ref_prev, ctrl._max_step, J_w, Jcom_w, com_w, R_l,
-                      p_l, R_r, p_r, masks)
-            for k, a in enumerate(arrays):  # what the kernel's views assume
-                if not (a.dtype == _F64 and (a.flags.f_contiguous if k in _COLUMN_MAJOR
-                                             else a.flags.c_contiguous)):
-                    raise TypeError(f"the fused tick's {PACKED[k]} is not a contiguous "
-                                    "float64 array of the expected order")
-            # numba unboxes each array argument (≈ 0.08 µs); addresses go in one array. The
-            # arrays stay alive with this tuple, and their objects never reassign them.
-            self._packed = (np.array([x for a in arrays for x in (a.ctypes.data, a.size)],
-                                     dtype=np.int64), arrays)
-            self._packed_for = key
-        return self._packed[0]
+              estimator: object) -> tuple:
+        """``(regulator, estimator, addresses)``: the kernel's ``packed``, the addresses and
+        sizes of the arrays that their objects assign once, when built (private), for this
+        regulator and ZMP estimator (a stand-in's: placeholders, never read)."""
+        pos_l, pos_r, _, _, _, zmp_buf = (estimator.shared_inputs()
+                                          if type(estimator) is ZmpEstimator else _NO_ZMP)
+        J_w, Jcom_w, com_w, R_l, p_l, R_r, p_r, masks, buf = ctrl.kin.reference_arrays()
+        arrays = (buf, pos_l, pos_r, zmp_buf, self.feet._e, self.com._relative, self.com._e,
+                  regulator._params, regulator._state, self.limits._scale, self._work,
+                  ctrl._q_ref_prev, ctrl._max_step, J_w, Jcom_w, com_w, R_l, p_l, R_r, p_r,
+                  masks)
+        for k, a in enumerate(arrays):  # what the kernel's views assume
+            if not (a.dtype == _F64 and (a.flags.f_contiguous if k in _COLUMN_MAJOR
+                                         else a.flags.c_contiguous)):
+                raise TypeError(f"the fused tick's {PACKED[k]} is not a contiguous float64 "
+                                "array of the expected order")
+        # numba unboxes each array argument (≈ 0.08 µs); the addresses go in one array. The
+        # arrays stay alive with this fused tick, and their objects never reassign them.
+        self._arrays = arrays
+        self._packed = (regulator, estimator, np.array(
+            [x for a in arrays for x in (a.ctypes.data, a.size)], dtype=np.int64))
+        return self._packed
 
     @classmethod
     def build(cls, ctrl: WholeBodyController) -> FusedPaperTick | None:
@@ -279,28 +283,14 @@ class FusedPaperTick:
             return None
         return cls(ctrl, feet, com, limits)
 
-    def ready(self, ctrl: WholeBodyController) -> bool:
-        """True if this tick can be fused: the stack is the one built for, with no blend, no
-        start fade, no sag compensation, the solver without the fade, the regulator compiled
-        and not gated, the CoM task 3-D without the support alignment, every weight 1, the
-        targets set. (Checked each tick: each can change between ticks.)"""
-        feet, com, limits = self.feet, self.com, self.limits
-        solver = ctrl.solver
-        regulator = com._active
-        return not (
-            ctrl._tasks is not self.stack or ctrl._old_tasks is not None
-            or ctrl._start is not None or ctrl.sag_compensation is not None
-            or solver.limit_margin > 0.0 or not solver.jit
-            or type(regulator) is not DelayRobustDamping or not regulator.jit
-            or com.align_to_support is not None or com._rows != 3
-            or feet._weight != 1.0 or com._weight != 1.0 or limits._weight != 1.0
-            or feet.p_desired is None or feet.R_desired is None
-            or (com.reference is None and com.desired is None))
-
     def step(self, ctrl: WholeBodyController, t: float, q: np.ndarray,
              forces: Mapping[str, np.ndarray] | None) -> int:
         """The tick from the kinematics on, into ``ctrl`` (its kinematics, ZMP measurement,
-        command, `TickInfo`), once `ready`; returns the time [ns] Pinocchio's pass ended.
+        command, `TickInfo`); returns the time [ns] Pinocchio's pass ended, or 0 (nothing
+        done) if this tick cannot be fused: the stack is not the one built for, or a blend,
+        the start fade, the sag compensation, the solver's fade, a gated or NumPy regulator,
+        the CoM task on x, y only or with the support alignment, a weight below 1, a target
+        not set. (Checked each tick: each can change between ticks.)
 
         A CoM reference of a `TIME_ONLY` kind (or none) is called before the kinematics'
         reference-frame update and the ZMP estimate, which the kernel then runs; any other
@@ -308,9 +298,18 @@ class FusedPaperTick:
         feet, com, limits = self.feet, self.com, self.limits
         solver = ctrl.solver
         regulator = com._active
+        reference = com.reference
+        if (ctrl._tasks is not self.stack or ctrl._old_tasks is not None
+                or ctrl._start is not None or ctrl.sag_compensation is not None
+                or solver.limit_margin > 0.0 or not solver.jit
+                or type(regulator) is not DelayRobustDamping or not regulator.jit
+                or com.align_to_support is not None or com._rows != 3
+                or feet._weight != 1.0 or com._weight != 1.0 or limits._weight != 1.0
+                or feet.p_desired is None or feet.R_desired is None
+                or (reference is None and com.desired is None)):
+            return 0
         estimator = ctrl.zmp_estimator
         ctx, info, kin = ctrl._ctx, ctrl.info, ctrl.kin
-        reference = com.reference
         early = reference is None or type(reference) in TIME_ONLY
         kin.update_checked(q, reference=not early)
         t_kin = _now()
@@ -364,9 +363,13 @@ class FusedPaperTick:
         robot = ctrl.robot
         limit = com.max_error
         if estimate:
-            _, _, neg_tol, f_limit, min_load, _ = estimator.shared_inputs()
+            neg_tol, f_limit = estimator.negative_tolerance, estimator._limit
+            min_load = estimator.min_load
         else:
             neg_tol = f_limit = min_load = 0.0
+        packed = self._packed
+        if packed[0] is not regulator or packed[1] is not estimator:
+            packed = self._pack(ctrl, regulator, estimator)
         while True:
             if estimate:
                 zmp_error, zmp_valid = _ZERO2, False
@@ -382,7 +385,7 @@ class FusedPaperTick:
                 0.0 if limit is None else limit, com._held, com._held_set, limits.q_med,
                 -limits._beta, limits.error, solver.damping, solver.threshold,
                 solver.rank_tol, q, robot.lower, robot.upper, ctrl.q_ref, info.dq,
-                self._pack(ctrl, regulator, estimator if estimate else None))
+                packed[2])
             if status != 3:
                 break
             # faulty readings: the estimator's own analysis, then the kernel without it
