@@ -6,7 +6,8 @@ joint-limit avoidance), fed the foot forces, on a *kinematic loop* (the command 
 the measured posture of the next) following the squat reference (3 cm at 0.25 Hz) after a
 warm-up. Each tick is timed as a whole (``perf_counter_ns`` around ``step``) and by stage
 (``TickInfo.timings_ns``: kinematics, tasks — ZMP estimate, task errors and Jacobians —,
-solve with the range check, limits).
+solve with the range check, limits; the paper stack's fused tick, `wbc.controller.fused`,
+reports Pinocchio's pass as kinematics and everything after it as tasks).
 
 The garbage collector stays on, as in ``wbc run``: a tick allocates about one object the
 collector tracks, so a (cheap) generation-0 collection falls in about one tick of 700; timed
