@@ -185,3 +185,44 @@ def test_one_compiled_signature(robot):
     ctrl.step(1.0, robot.posture(), faulty)
     assert "left:nan" in ctrl.info.zmp.faults
     assert len(paper_tick.signatures) == 1
+
+
+def test_reference_foot_switch_and_a_new_regulator(robot):
+    """Mid-run changes the fused tick follows (the reference foot, a regulator swapped for
+    another, which re-packs its arrays): the same as the ordinary tick, tick by tick."""
+    from wbc.controller.zmp_regulation import DelayRobustDamping
+
+    runs = []
+    for use in (True, False):
+        ctrl = _build(robot, 6, True)
+        if not use:
+            ctrl._fused = None
+        rng = np.random.default_rng(7)
+        q = robot.posture()
+        ctrl.reset(q)
+        out = []
+        for k in range(300):
+            if k == 100:
+                ctrl.set_reference_foot("right")
+            if k == 200:
+                ctrl.task("com").regulator = DelayRobustDamping(kv=(0.3, 0.3))
+            q = ctrl.step(k * 1e-3, q + 1e-3 * rng.standard_normal(robot.n),
+                          _forces(robot, rng, k, "both")).copy()
+            out.append(_record(ctrl, q))
+        if use:
+            assert ctrl.info.timings_ns["limits"] == 0
+        runs.append(np.array(out))
+    assert np.abs(runs[0] - runs[1]).max() <= TOL
+
+
+def test_kinematics_without_the_reference_update_then_with_it(robot):
+    from wbc.model import Kinematics
+
+    q = robot.posture() + 0.05
+    a, b = Kinematics(robot), Kinematics(robot)
+    a.update_checked(q)
+    b.update_checked(q, reference=False)
+    b.update_reference()
+    np.testing.assert_array_equal(a.com_jacobian(), b.com_jacobian())
+    np.testing.assert_array_equal(a.relative_foot_jacobian(), b.relative_foot_jacobian())
+    assert a.reference_arrays()[-1] is a._buf

@@ -165,8 +165,12 @@ class Kinematics:
             pin.jacobianCenterOfMass(model, data, self._q_full, False)
             pin.updateFramePlacements(model, data)
             self._updated = True
-            if reference:
-                self.update_reference()
+            if reference:  # update_reference, inline (a method call is 5 % of this update)
+                R_l, p_l, R_r, p_r = self._sole_views
+                compiled.reference_update(
+                    self._J_world, self._Jcom_world, self._com_world, R_l, p_l, R_r, p_r,
+                    self._masks, self._ref_index, self._buf,
+                )
             # the caches hold the soles' buffers (rewritten in place) and any other frame
             # queried since the last update, which is stale now
             if len(self._poses) != 2 or len(self._jacobians) != 2:
