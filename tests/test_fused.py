@@ -116,12 +116,11 @@ def _states(robot, ctrl):
     """One tick on each kind of state the fused tick hands back to the ordinary tick."""
     com = ctrl.task("com")
     yield "weight", lambda: setattr(com, "weight", 0.5)
-    yield "gate", lambda: com.regulator_gate()
     yield "align", lambda: setattr(com, "align_to_support", 0.2)
     yield "fade", lambda: setattr(ctrl.solver, "limit_margin", 0.05)
 
 
-@pytest.mark.parametrize("state", ["weight", "gate", "align", "fade"])
+@pytest.mark.parametrize("state", ["weight", "align", "fade"])
 def test_states_the_fused_tick_leaves_to_the_ordinary_one(robot, state):
     runs = []
     for use in (True, False):
@@ -226,3 +225,31 @@ def test_kinematics_without_the_reference_update_then_with_it(robot):
     np.testing.assert_array_equal(a.com_jacobian(), b.com_jacobian())
     np.testing.assert_array_equal(a.relative_foot_jacobian(), b.relative_foot_jacobian())
     assert a.reference_arrays()[-1] is a._buf
+
+
+def test_a_gated_regulator_fades_the_same(robot):
+    """The safety supervisor's `RegulatorGate` (faded out, then back in, mid-run): fused, as
+    the ordinary tick and the NumPy path."""
+    runs = []
+    for variant in ("fused", "ordinary", "numpy"):
+        ctrl = _build(robot, 8, variant != "numpy")
+        if variant == "ordinary":
+            ctrl._fused = None
+        gate = ctrl.regulator_gate()
+        gate.ramp = 0.05
+
+        def record(c, q, gate=gate):
+            if c.t > 0.1:
+                gate.target = 0.0 if c.t < 0.25 else 1.0
+            return np.concatenate([_record(c, q), gate.output, [gate.scale]])
+
+        if variant == "numpy":
+            with kernels.disabled():
+                runs.append(np.array(_run(robot, ctrl, 8, 400, "both", "squat", record)))
+        else:
+            runs.append(np.array(_run(robot, ctrl, 8, 400, "both", "squat", record)))
+        if variant == "fused":
+            assert ctrl.info.timings_ns["limits"] == 0
+    assert np.abs(runs[0] - runs[1]).max() <= TOL
+    assert np.abs(runs[0] - runs[2]).max() <= TOL
+    assert runs[0][:, -1].min() == 0.0  # faded out entirely at some tick

@@ -46,6 +46,7 @@ from wbc.solver.recursive import RecursiveSolver, StackLevel, solve_in_range
 from wbc.tasks import compiled as task_compiled
 from wbc.tasks.com import ComTask
 from wbc.tasks.joint_limits import JointLimitTask
+from wbc.tasks.regulator import RegulatorGate
 from wbc.tasks.relative_foot_pose import RelativeFootPoseTask
 
 if TYPE_CHECKING:
@@ -57,6 +58,7 @@ _F64 = np.dtype(np.float64)
 _ZERO2 = np.zeros(2)
 _ZERO2.flags.writeable = False  # as the estimator's (one compiled signature)
 _NO_FORCES = np.zeros(0)
+_GATE_OUT = np.zeros(2)  # the injection's scratch without a gate
 _NO_SENSORS = np.zeros((0, 2))
 _NO_SENSORS.flags.writeable = False
 _NO_ZMP = (_NO_SENSORS, _NO_SENSORS, 0.0, 0.0, 0.0, np.zeros(9))
@@ -99,7 +101,8 @@ else:  # pragma: no cover - exercised only where numba is absent (the fused tick
 @njit
 def paper_tick(ref, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, zmp_error, zmp_valid,
                feet_Rd, feet_pd, feet_gain, feet_velocity, feet_dt, feet_error, copy, pos, vel,
-               desired, velocity, planned, first, dt, started, com_gain, com_dt, com_error,
+               desired, velocity, planned, first, dt, started, gate_scale, gate_out,
+               com_gain, com_dt, com_error,
                injection, limit, held, held_set, q_med, minus_beta, jl_error, damping,
                threshold, rank_tol, q, lower, upper, q_ref, dq_out, packed):
     """One tick of the paper's stack after Pinocchio's pass: with ``kinematics``, first the
@@ -124,8 +127,10 @@ def paper_tick(ref, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, zm
     ``estimate``: the ZMP from ``fl``, ``fr`` into ``zmp_buf`` (its code returned), else
     the given ``zmp_error`` and ``zmp_valid``. ``first``: ``planned`` starts at the target
     (the CoM task's first tick), else it moves by ``velocity · dt``; ``started`` False: the
-    regulator's first sample (it initialises its velocity filter); ``limit`` ≤ 0: no
-    reference governor.
+    regulator's first sample (it initialises its velocity filter); ``gate_scale``,
+    ``gate_out``: a `RegulatorGate`'s scale this tick and its output (the injection: the
+    regulator's output times the scale; 1.0 and any (2,) array without a gate, x · 1.0 = x);
+    ``limit`` ≤ 0: no reference governor.
     """
     n = q.shape[0]
     kin_buf, pos_l, pos_r, zmp_buf = (_view(packed, 0), _view(packed, 1), _view(packed, 2),
@@ -178,7 +183,9 @@ def paper_tick(ref, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, zm
         reg_s[4] = relative[0]
         reg_s[5] = relative[1]
     kernels.delay_robust_damping_update(relative, err, zmp_valid, dt, reg_p, reg_s)
-    task_compiled.com_task(desired, com, reg_s[0:2], True, com_gain, velocity, com_dt,
+    for i in range(2):  # RegulatorGate.update
+        gate_out[i] = reg_s[i] * gate_scale
+    task_compiled.com_task(desired, com, gate_out, True, com_gain, velocity, com_dt,
                            com_error, injection, com_e)
     if limit > 0.0:  # ComTask._clip_error
         if abs(com_error[0]) <= limit and abs(com_error[1]) <= limit and abs(
@@ -229,11 +236,11 @@ def work_size(n: int) -> int:
 
 class FusedPaperTick:
     """`paper_tick` for a controller whose stack is the paper's three tasks (a
-    `RelativeFootPoseTask`, a `ComTask` with a compiled `DelayRobustDamping`, a
-    `JointLimitTask`) on a compiled `RecursiveSolver` with the range lock alone.
+    `RelativeFootPoseTask`, a `ComTask` with a compiled `DelayRobustDamping`, gated or not,
+    a `JointLimitTask`) on a compiled `RecursiveSolver` with the range lock alone.
 
     Built for a stack (`build`, None for any other); `step` checks on each tick what may
-    have changed since (weights, targets, the regulator's gate, the support alignment, the
+    have changed since (weights, targets, the regulator, the support alignment, the
     solver's fade, a blend, the start fade, the sag compensation) and runs the kernel, or
     returns 0 (nothing done) for the ordinary tick.
     """
@@ -288,7 +295,7 @@ class FusedPaperTick:
         """The tick from the kinematics on, into ``ctrl`` (its kinematics, ZMP measurement,
         command, `TickInfo`); returns the time [ns] Pinocchio's pass ended, or 0 (nothing
         done) if this tick cannot be fused: the stack is not the one built for, or a blend,
-        the start fade, the sag compensation, the solver's fade, a gated or NumPy regulator,
+        the start fade, the sag compensation, the solver's fade, a NumPy regulator,
         the CoM task on x, y only or with the support alignment, a weight below 1, a target
         not set. (Checked each tick: each can change between ticks.)
 
@@ -297,7 +304,11 @@ class FusedPaperTick:
         is called after both, as in the ordinary tick (it may read them)."""
         feet, com, limits = self.feet, self.com, self.limits
         solver = ctrl.solver
-        regulator = com._active
+        regulator = gate = com._active
+        if type(gate) is RegulatorGate:
+            regulator = gate.inner
+        else:
+            gate = None
         reference = com.reference
         if (ctrl._tasks is not self.stack or ctrl._old_tasks is not None
                 or ctrl._start is not None or ctrl.sag_compensation is not None
@@ -367,6 +378,14 @@ class FusedPaperTick:
             min_load = estimator.min_load
         else:
             neg_tol = f_limit = min_load = 0.0
+        if gate is None:
+            scale, gate_out = 1.0, _GATE_OUT
+        else:  # RegulatorGate.update's ramp (it does not read the regulator's output)
+            scale, target, gate_out = gate.scale, gate.target, gate.output
+            if scale != target:
+                step = dt / gate.ramp if gate.ramp > 0 else 1.0
+                scale = min(target, scale + step) if target > scale else max(target,
+                                                                             scale - step)
         packed = self._packed
         if packed[0] is not regulator or packed[1] is not estimator:
             packed = self._pack(ctrl, regulator, estimator)
@@ -381,7 +400,7 @@ class FusedPaperTick:
                 kin._ref_index, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, zmp_error,
                 zmp_valid, feet.R_desired, feet.p_desired, feet._gain, feet.velocity,
                 dt + feet.lead, feet.error, copy, pos, vel, desired, velocity, planned, first,
-                dt, regulator._started, com._gain, dt + com.lead, com.error, com.injection,
+                dt, regulator._started, scale, gate_out, com._gain, dt + com.lead, com.error, com.injection,
                 0.0 if limit is None else limit, com._held, com._held_set, limits.q_med,
                 -limits._beta, limits.error, solver.damping, solver.threshold,
                 solver.rank_tol, q, robot.lower, robot.upper, ctrl.q_ref, info.dq,
@@ -399,6 +418,8 @@ class FusedPaperTick:
         com.desired, com.velocity = desired, velocity
         com._planned = planned
         regulator._started = True
+        if gate is not None:
+            gate.scale = scale
         if limit is not None:
             com._held_set = True
         info.blending = False
