@@ -401,10 +401,10 @@ class SafetySupervisor:
                                        f"{nominal_delay!r}")
         margin = 0 if self.gate is None else self.gate.delay_margin
         self.latency = LatencyMonitor(robot.n, log=self.faults,
-                                      **({"expected": int(nominal_delay), "tolerated": margin}
+                                      **(jit | {"expected": int(nominal_delay), "tolerated": margin}
                                          | dict(latency or {})))
         self.fall = FallDetector(robot, self.dt, **(jit | dict(fall or {})))
-        self.limit_cycle = LimitCycleMonitor(w, self.dt, log=self.faults)
+        self.limit_cycle = LimitCycleMonitor(w, self.dt, log=self.faults, **jit)
         self.watchdog = Watchdog(self.dt if budget is None else budget)
         self.q_ref = robot.posture()
         self.safe_state: dict[str, Any] | None = None

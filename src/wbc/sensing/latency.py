@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from wbc import kernels
+from wbc.sensing.compiled import echo_lag
 from wbc.sensing.faultlog import FaultLog
 
 DELAY_FALLBACK = ("ZMP regulator faded out (the delay exceeds the margin its gains were "
@@ -18,7 +20,9 @@ class LatencyMonitor:
     command sent last tick is the one held now: the plant's nominal command delay); excess: how
     many more ticks are a fault; confirm: for how many ticks in a row; tolerated: how many
     ticks beyond ``expected`` the ZMP regulator is designed to stand (its ``delay_margin``): a
-    delay within it is reported but needs no fallback (`beyond_margin` stays False).
+    delay within it is reported but needs no fallback (`beyond_margin` stays False). jit: the
+    history search in one compiled call (`wbc.sensing.compiled.echo_lag`; None: when numba is
+    available), the same lag as the NumPy path.
     """
 
     def __init__(
@@ -32,6 +36,7 @@ class LatencyMonitor:
         confirm: int = 20,
         tol: float = 1e-7,
         tolerated: int = 0,
+        jit: bool | None = None,
     ):
         self.n = int(n)
         self.tolerated = int(tolerated)
@@ -51,6 +56,7 @@ class LatencyMonitor:
         self._late = 0
         self._lost = 0
         self._ok = 0
+        self._jit = kernels.resolve(jit)
 
     def sent(self, q_ref: np.ndarray) -> None:
         """Record the command just sent."""
@@ -78,6 +84,9 @@ class LatencyMonitor:
         if echo.shape != (self.n,):
             return None
         k = min(self._count, self.depth)
+        if self._jit and echo.dtype == np.float64:
+            j = echo_lag(self._sent, self._head, k, echo, self.tol)
+            return self._judge(t, None if j < 0 else j, k)
         lag = None
         newest = self._sent[self._head]
         if np.array_equal(newest, echo) or float(np.max(np.abs(newest - echo))) <= self.tol:
@@ -88,6 +97,10 @@ class LatencyMonitor:
             hits = np.flatnonzero(diff <= self.tol)
             if hits.size:
                 lag = int(hits[0])
+        return self._judge(t, lag, k)
+
+    def _judge(self, t: float, lag: int | None, k: int) -> int | None:
+        """Report or clear the delay from this comparison's ``lag`` (``k`` commands searched)."""
         self.lag = lag
         every = self.EVERY
         if lag is None:

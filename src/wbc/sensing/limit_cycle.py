@@ -22,6 +22,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from wbc import kernels
+from wbc.sensing.compiled import limit_cycle_track
 from wbc.sensing.faultlog import FaultLog
 from wbc.sensing.zmp import ZmpMeasurement
 
@@ -31,12 +35,14 @@ LIMIT_CYCLE_FALLBACK = "ZMP regulator faded out (a rocking robot is an unstable 
 
 
 class LimitCycleMonitor:
-    """See the module docstring. weight [N]: the robot's weight; dt [s]: the tick."""
+    """See the module docstring. weight [N]: the robot's weight; dt [s]: the tick. jit: the
+    filters in one compiled call (`wbc.sensing.compiled.limit_cycle_track`; None: when numba
+    is available), bit for bit the Python path's."""
 
     def __init__(self, weight: float, dt: float, *, log: FaultLog | None = None,
                  cutoff_hz: float = 10.0, tau: float = 0.05, zmp_rms: float = 0.003,
                  load_rms: float = 0.07, confirm: float = 0.5, clear: float = 1.0,
-                 min_share: float = 0.15):
+                 min_share: float = 0.15, jit: bool | None = None):
         self.log = log if log is not None else FaultLog()
         self.dt = float(dt)
         self._a = 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * dt)  # low-pass of the high-pass
@@ -46,11 +52,15 @@ class LimitCycleMonitor:
         self.confirm, self.clear = float(confirm), float(clear)
         self.min_load = float(min_share) * float(weight)
         self.watch_loads = True
+        self._jit = kernels.resolve(jit)
         self.reset()
 
     def reset(self) -> None:
-        self._slow = [math.nan] * 5  # low-passed: left x, y, right x, y, load difference
-        self._ms = [0.0] * 5
+        # low-passed: left x, y, right x, y, load difference (arrays for the compiled path)
+        self._slow: list[float] | np.ndarray = [math.nan] * 5
+        self._ms: list[float] | np.ndarray = [0.0] * 5
+        if self._jit:
+            self._slow, self._ms = np.array(self._slow), np.array(self._ms)
         self._above = 0.0
         self._below = 0.0
         self.active = False
@@ -83,6 +93,13 @@ class LimitCycleMonitor:
         if zmp is None:
             return self.active
         left, right = zmp.zmp_left, zmp.zmp_right
+        if self._jit and type(left) is np.ndarray and type(right) is np.ndarray:
+            min_load = self.min_load
+            level = limit_cycle_track(
+                self._slow, self._ms, left, right, bool(zmp.left_valid and zmp.w_left >= min_load),
+                bool(zmp.right_valid and zmp.w_right >= min_load), float(zmp.w_left - zmp.w_right),
+                bool(self.watch_loads), self._a, self._b, self._zmp2, self._load2)
+            return self._judge(t, level)
         for i, (valid, w, p) in enumerate(((zmp.left_valid, zmp.w_left, left),
                                            (zmp.right_valid, zmp.w_right, right))):
             if valid and w >= self.min_load:
@@ -97,6 +114,10 @@ class LimitCycleMonitor:
             self._drop(4)
         ms = self._ms
         level = max(max(ms[0], ms[1], ms[2], ms[3]) / self._zmp2, ms[4] / self._load2)  # 1: threshold
+        return self._judge(t, level)
+
+    def _judge(self, t: float, level: float) -> bool:
+        """Confirm or clear the fault from this tick's ``level`` (1: the threshold)."""
         if level > 1.0:
             self._above += self.dt
             self._below = 0.0

@@ -1,0 +1,79 @@
+"""The compiled sensing kernels (``wbc.sensing.compiled``) against their NumPy and Python
+references: the same lags and the same filter states, bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wbc import kernels
+from wbc.sensing.faultlog import FaultLog
+from wbc.sensing.latency import LatencyMonitor
+from wbc.sensing.limit_cycle import LimitCycleMonitor
+
+pytestmark = pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed")
+
+N = 6
+
+
+class _Zmp:
+    def __init__(self, left, right, w_left, w_right, left_valid=True, right_valid=True):
+        self.zmp_left, self.zmp_right = np.array(left, dtype=float), np.array(right, dtype=float)
+        self.w_left, self.w_right = w_left, w_right
+        self.left_valid, self.right_valid = left_valid, right_valid
+
+
+def _latency_pair(expected: int, depth: int = 8) -> tuple[LatencyMonitor, LatencyMonitor]:
+    return tuple(LatencyMonitor(N, log=FaultLog(), depth=depth, expected=expected, jit=j)
+                 for j in (False, True))
+
+
+@pytest.mark.parametrize("delay", [0, 1, 2, 5, 30])
+def test_echo_lag_matches_numpy(delay: int) -> None:
+    rng = np.random.default_rng(delay)
+    mons = _latency_pair(min(delay, 3), depth=8)
+    sent: list[np.ndarray] = []
+    for k in range(300):
+        q = rng.normal(size=N) if k % 7 else np.zeros(N)  # repeated commands too
+        echo = sent[-1 - delay] + rng.normal(scale=1e-9, size=N) if len(sent) > delay else None
+        if k % 11 == 3 and echo is not None:
+            echo = echo.copy()
+            echo[k % N] = np.nan if k % 2 else np.inf
+        lags = [m.update(0.001 * k, echo) for m in mons]
+        assert lags[0] == lags[1]
+        assert mons[0].worst == mons[1].worst and mons[0]._late == mons[1]._late
+        for m in mons:
+            m.sent(q)
+        sent.append(q)
+    assert [e.to_dict() for e in mons[0].log.events] == [e.to_dict() for e in mons[1].log.events]
+
+
+def test_echo_lag_exact_infinities_match_newest() -> None:
+    mons = _latency_pair(0)
+    q = np.array([np.inf, 0.0, 1.0, 2.0, 3.0, 4.0])
+    for m in mons:
+        m.sent(q)
+        for _ in range(LatencyMonitor.EVERY - 1):
+            m.update(0.0, q)
+    assert [m.update(0.0, q.copy()) for m in mons] == [0, 0]
+
+
+def test_limit_cycle_kernel_matches_python() -> None:
+    rng = np.random.default_rng(3)
+    weight = 86.5
+    mons = [LimitCycleMonitor(weight, 0.001, log=FaultLog(), jit=j) for j in (False, True)]
+    for k in range(4000):
+        t = 0.001 * k
+        rock = 0.004 * np.sin(2 * np.pi * 25 * t) if 1000 < k < 2500 else 0.0
+        x = [rock + rng.normal(scale=1e-4), rng.normal(scale=1e-4)]
+        wl = 0.5 * weight + 20 * rock / 0.004 + (0.0 if k % 97 else -40.0)
+        if k % 53 == 0:
+            x[0] = np.nan
+        zmp = _Zmp(x, [-x[0], x[1]], wl, weight - wl, left_valid=k % 301 != 0)
+        for m in mons:
+            m.watch_loads = k < 3500
+        assert mons[0].update(t, zmp) == mons[1].update(t, zmp)
+        assert mons[0]._ms == mons[1]._ms.tolist()
+        np.testing.assert_array_equal(np.array(mons[0]._slow), mons[1]._slow)
+    assert mons[0].log.to_list() == mons[1].log.to_list()
+    assert any(e["kind"] == "limit_cycle" for e in mons[0].log.to_list())
