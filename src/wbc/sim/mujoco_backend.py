@@ -193,7 +193,7 @@ class MujocoRobot:
         self._gyro = np.zeros(3)
         self._accel = np.zeros(3)
         self._t = 0.0
-        self._fresh = False
+        self._fresh = self._truth_fresh = False
         scale = []  # the noise std of each noisy reading, in the order they are drawn
         if self._encoder_noise > 0:
             scale += [self._encoder_noise] * n
@@ -274,10 +274,8 @@ class MujocoRobot:
         if not self._fresh:
             self._sample()
         (left, fl), (right, fr) = self._sides
-        return RobotState(
-            self._t, self._q.copy(), self._dq.copy(), {left: fl.copy(), right: fr.copy()},
-            self._gyro.copy(), self._accel.copy(),
-        )  # fmt: skip
+        return RobotState(self._t, self._q.copy(), self._dq.copy(), {left: fl.copy(), right: fr.copy()},
+                          self._gyro.copy(), self._accel.copy())
 
     def _sample(self) -> None:
         """Fill the reading buffers from the state after the last step (once per step)."""
@@ -288,7 +286,9 @@ class MujocoRobot:
         else:
             np.take(d.qpos, self._qadr, out=q)
         flat = self._flat
-        self._pad_forces(flat)
+        self._pad_forces(self._truth)  # kept: `foot_loads` of this step reuses it
+        self._truth_fresh = True
+        np.copyto(flat, self._truth)
         noise = self._noise
         if noise is not None:
             # one draw, encoders then pads: the same stream as one draw per vector and per foot
@@ -403,7 +403,7 @@ class MujocoRobot:
                 if self._pushes:
                     self._apply_pushes()
                 mujoco.mj_step(m, d)
-        self._fresh = False
+        self._fresh = self._truth_fresh = False
         if self._eager:
             self._sample()
 
@@ -438,7 +438,7 @@ class MujocoRobot:
         self._clipped_commands = 0
         self._clipped_per_joint = np.zeros(self.robot.n, dtype=int)
         self._rng = np.random.default_rng(self.seed)
-        self._fresh = False
+        self._fresh = self._truth_fresh = False
         self._fifo_head = 0
         self._fifo_filled = 0
         self._lag_started = False
@@ -546,8 +546,9 @@ class MujocoRobot:
 
     def foot_loads(self) -> tuple[float, float]:
         """Noise-free total normal force [N] on the left and the right sole (ground truth)."""
-        flat = self._truth
-        self._pad_forces(flat)
+        if not self._truth_fresh:
+            self._pad_forces(self._truth)
+            self._truth_fresh = True
         (_, fl), (_, fr) = self._truth_sides
         return float(fl.sum()), float(fr.sum())
 
@@ -584,9 +585,7 @@ class MujocoRobot:
         """Whole-robot CoM in the world frame [m]."""
         return self.data.subtree_com[0].copy()
 
-    def fell(
-        self, height_ratio: float = FALL_HEIGHT_RATIO, max_tilt: float = FALL_TILT
-    ) -> bool:
+    def fell(self, height_ratio: float = FALL_HEIGHT_RATIO, max_tilt: float = FALL_TILT) -> bool:
         """Fallen: torso CoM below ``height_ratio`` × its height at `reset`, or tilt >
         ``max_tilt`` [rad]."""
         return (
