@@ -20,6 +20,8 @@ from wbc.exceptions import FrameNotFound, InvalidConfiguration, JointNotFound, M
 
 ASSETS = Path(__file__).parent / "assets"
 SIDES = ("left", "right")
+#: libyaml's safe loader when PyYAML has it (the same objects as ``yaml.safe_load``, 20x faster)
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 @dataclass(frozen=True)
@@ -141,7 +143,7 @@ def load_robot(name_or_config: str | Path = "hoap3") -> RobotModel:
     if not path.is_file():
         raise ModelError(f"robot configuration file not found: {path}")
     try:
-        config = yaml.safe_load(path.read_text())
+        config = yaml.load(path.read_text(), Loader=_YAML_LOADER)
     except yaml.YAMLError as exc:
         raise ModelError(f"robot configuration {path} is not valid YAML: {exc}") from None
     if not isinstance(config, dict):
