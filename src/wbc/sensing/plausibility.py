@@ -206,12 +206,15 @@ class ForcePlausibility:
             return None
         try:
             fl, fr = forces["left"], forces["right"]
-            vals = _floats(fl) + _floats(fr)
+            vl, vr = _floats(fl), _floats(fr)
         except (KeyError, TypeError, ValueError):
             return forces  # wrong shapes: the controller raises SensorError
         nl = self.n[0]
+        vals = vl + vr
         if len(vals) != nl + self.n[1]:
             return forces
+        if len(vl) != nl:  # the channels split as the configured counts say
+            vl, vr = vals[:nl], vals[nl:]
         log_t = t
         # 1. invalid values (per foot); the per-channel loop only when something is wrong
         invalid = [False, False]
@@ -240,11 +243,11 @@ class ForcePlausibility:
         # 3. totals, zero channels, dead feet
         if not (invalid[0] or invalid[1]):
             if low > 0.0:  # every reading loaded (the usual case): the same sums, cheaper
-                wl = sum(vals[:nl])
-                wr = sum(vals[nl:])
+                wl = sum(vl)
+                wr = sum(vr)
             else:
-                wl = sum(v for v in vals[:nl] if v > 0.0)
-                wr = sum(v for v in vals[nl:] if v > 0.0)
+                wl = sum(v for v in vl if v > 0.0)
+                wr = sum(v for v in vr if v > 0.0)
             w = wl + wr
             if self.total_lp is None:
                 self.total_lp = w
@@ -256,20 +259,23 @@ class ForcePlausibility:
         # 4. which feet are dropped
         drop_l = invalid[0]
         drop_r = invalid[1]
-        for where in self._causes.values():
-            if where == "both":
-                drop_l = drop_r = True
-            elif where == "left":
-                drop_l = True
-            else:
-                drop_r = True
-        self.dropped["left"], self.dropped["right"] = drop_l, drop_r
+        if self._causes:
+            for where in self._causes.values():
+                if where == "both":
+                    drop_l = drop_r = True
+                elif where == "left":
+                    drop_l = True
+                else:
+                    drop_r = True
+        dropped = self.dropped
+        dropped["left"] = drop_l
+        dropped["right"] = drop_r
         if drop_l and drop_r:
             return None
         if low < 0.0 or low != low:  # noise around an unloaded sensor: a reading of 0 N
-            if not drop_l and min(vals[:nl]) < 0.0:
+            if not drop_l and min(vl) < 0.0:
                 fl = np.maximum(fl, 0.0)
-            if not drop_r and min(vals[nl:]) < 0.0:
+            if not drop_r and min(vr) < 0.0:
                 fr = np.maximum(fr, 0.0)
             forces = {"left": fl, "right": fr}
         if drop_l:
