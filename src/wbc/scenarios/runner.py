@@ -102,15 +102,15 @@ def run_scenario(
     # the log's column indices, looked up once
     c_q, c_qref = 1, 1 + n
     c_com, c_com_ref, c_com_err = ix["com_x"], ix["com_ref_x"], ix["com_err"]
-    c_inj, c_feet_pos, c_feet_ori = ix["inj_x"], ix["feet_pos_err"], ix["feet_ori_err"]
-    c_zl, c_zr, c_wl, c_wr = ix["zmp_left_x"], ix["zmp_right_x"], ix["w_left"], ix["w_right"]
-    c_alpha, c_zerr, c_zvalid = ix["alpha"], ix["zmp_err_x"], ix["zmp_valid"]
-    c_push, c_height, c_tilt = ix["push_x"], ix["torso_height"], ix["torso_tilt"]
-    c_tick, c_sat, c_dt = ix["tick_us"], ix["saturated"], ix["tick_dt_ms"]
-    c_wl_raw, c_wr_raw = ix["w_left_raw"], ix["w_right_raw"]
-    c_l_drop, c_r_drop, c_gate = ix["left_dropped"], ix["right_dropped"], ix["zmp_gate"]
-    c_faults, c_imu, c_outside = ix["faults_active"], ix["imu_tilt"], ix["com_outside"]
-    c_safe, c_overrun = ix["safe_state"], ix["overrun"]
+    c_feet_ori, c_zl, c_zvalid = ix["feet_ori_err"], ix["zmp_left_x"], ix["zmp_valid"]
+    c_push, c_overrun = ix["push_x"], ix["overrun"]
+    # the log's columns from com_err to zmp_valid and from push_x to overrun are consecutive
+    # (`_columns`): each run of scalars goes into its row in one assignment
+    c_push_end = c_overrun + 1
+    com_e, feet_e = com_task.error, feet_task.error  # the tasks' own buffers, updated in place
+    feet_p, feet_o = feet_e[:3], feet_e[3:]
+    nan2 = (math.nan, math.nan)
+    faults_active = supervisor.faults.active
     perf_ns = time.perf_counter_ns
     hypot, sqrt = math.hypot, math.sqrt
     wall0 = time.perf_counter()
@@ -147,18 +147,18 @@ def run_scenario(
             recorder.capture()
         info = ctrl.info
         zmp = info.zmp
-        zmp_err[k] = hypot(*zmp.error) if zmp is not None and zmp.valid else np.nan
-        e = com_task.error
-        com_err[k] = sqrt(e.dot(e))  # what np.linalg.norm computes, bit for bit
-        e = feet_task.error
-        feet_pos[k] = sqrt(e[:3].dot(e[:3]))
-        feet_ori[k] = sqrt(e[3:].dot(e[3:]))
+        com_err[k] = ce = sqrt(com_e.dot(com_e))  # what np.linalg.norm computes, bit for bit
+        feet_pos[k] = fp = sqrt(feet_p.dot(feet_p))
+        feet_ori[k] = fo = sqrt(feet_o.dot(feet_o))
         if zmp is not None:
-            zf = zmp_feet[k]
-            if zmp.left_valid:
-                zf[0:2] = zmp.zmp_left
-            if zmp.right_valid:
-                zf[2:4] = zmp.zmp_right
+            ze = zmp.error
+            zmp_err[k] = hypot(ze[0], ze[1]) if zmp.valid else math.nan
+            zl = zmp.zmp_left if zmp.left_valid else nan2
+            zr = zmp.zmp_right if zmp.right_valid else nan2
+            zf = zmp_feet[k]  # NaN where not valid
+            zf[0], zf[1], zf[2], zf[3] = zl[0], zl[1], zr[0], zr[1]
+        else:
+            zmp_err[k] = math.nan
         loads[k] = sim.foot_loads()
         if k % log_every == 0:
             row = log.row()
@@ -167,34 +167,20 @@ def run_scenario(
             row[c_qref : c_qref + n] = q_ref
             row[c_com : c_com + 3] = ctrl.kin.com()
             row[c_com_ref : c_com_ref + 3] = com_task.desired
-            row[c_com_err] = com_err[k]
-            row[c_inj : c_inj + 2] = com_task.injection[:2]
-            row[c_feet_pos] = feet_pos[k]
-            row[c_feet_ori] = feet_ori[k]
+            inj = com_task.injection
+            row[c_com_err : c_feet_ori + 1] = (ce, inj[0], inj[1], fp, fo)
             if zmp is not None:
-                row[c_zl : c_zl + 2] = zmp.zmp_left if zmp.left_valid else np.nan
-                row[c_zr : c_zr + 2] = zmp.zmp_right if zmp.right_valid else np.nan
-                row[c_wl] = zmp.w_left
-                row[c_wr] = zmp.w_right
-                row[c_alpha] = zmp.alpha
-                row[c_zerr : c_zerr + 2] = zmp.error
-                row[c_zvalid] = float(zmp.valid)
-            row[c_push : c_push + 2] = sim.pushing()[:2]
-            row[c_height] = sim.torso_height()
-            row[c_tilt] = sim.torso_tilt()
-            row[c_tick] = tick_us[k]
-            row[c_sat] = info.saturated
-            row[c_dt] = 1000.0 * supervisor.elapsed
-            row[c_wl_raw] = _load(state.forces.get("left"))
-            row[c_wr_raw] = _load(state.forces.get("right"))
-            row[c_l_drop] = float(forces_check.dropped["left"])
-            row[c_r_drop] = float(forces_check.dropped["right"])
-            row[c_gate] = gate.scale if gate is not None else np.nan
-            row[c_faults] = len(supervisor.faults.active)
-            row[c_imu] = fall.tilt
-            row[c_outside] = fall.com_outside
-            row[c_safe] = float(supervisor.in_safe_state)
-            row[c_overrun] = float(supervisor.last_tick_s > supervisor.watchdog.budget)
+                row[c_zl : c_zvalid + 1] = (zl[0], zl[1], zr[0], zr[1], zmp.w_left, zmp.w_right,
+                                            zmp.alpha, ze[0], ze[1], float(zmp.valid))
+            push = sim.pushing()
+            forces, dropped = state.forces, forces_check.dropped
+            row[c_push : c_push_end] = (
+                push[0], push[1], sim.torso_height(), sim.torso_tilt(), tick_us[k],
+                float(info.saturated), 1000.0 * supervisor.elapsed, _load(forces.get("left")),
+                _load(forces.get("right")), float(dropped["left"]), float(dropped["right"]),
+                gate.scale if gate is not None else math.nan, len(faults_active), fall.tilt,
+                fall.com_outside, float(supervisor.safe_state is not None),
+                float(supervisor.last_tick_s > supervisor.watchdog.budget))
             if kind_columns:
                 kind.log_row(loop, row, ix)
         k += 1
