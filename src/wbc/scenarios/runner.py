@@ -85,7 +85,8 @@ def run_scenario(
     feet_pos = np.zeros(ticks)
     feet_ori = np.zeros(ticks)
     zmp_feet = np.full((ticks, 4), np.nan)  # each foot's ZMP in its sole frame [m], NaN: not valid
-    loads = np.zeros((ticks, 2))  # true load of each foot [N]
+    n_left, n_right = (len(f) for f in sim.true_forces().values())  # pads: left's, then right's
+    pads = np.zeros((ticks, n_left + n_right))  # the true load of each pad [N]
     nan_commands = 0
     limit_violations = 0
     fall_time: float | None = None
@@ -159,7 +160,7 @@ def run_scenario(
             zf[0], zf[1], zf[2], zf[3] = zl[0], zl[1], zr[0], zr[1]
         else:
             zmp_err[k] = math.nan
-        loads[k] = sim.foot_loads()
+        sim.pad_loads(pads[k])
         if k % log_every == 0:
             row = log.row()
             row[0] = t
@@ -203,6 +204,8 @@ def run_scenario(
         bar.update(min(round((t + dt) / dt), ticks))
     bar.close()
     wall = time.perf_counter() - wall0
+    # each foot's true load [N]: the sum of its pads, as `MujocoRobot.foot_loads` sums them
+    loads = np.stack([pads[:, :n_left].sum(axis=1), pads[:, n_left:].sum(axis=1)], axis=1)
     if recorder is not None:
         recorder.close()
     summary = _summary(
@@ -283,7 +286,7 @@ def _plant_summary(sc: Scenario, profile: Any, sim: Any) -> dict[str, Any]:
 def _load(f: Any) -> float:
     if f is None:
         return float("nan")
-    return float(np.sum(np.clip(f, 0.0, None)))
+    return float(np.maximum(f, 0.0).sum())  # what np.clip(f, 0, None) gives, sooner
 
 
 def _safety_summary(

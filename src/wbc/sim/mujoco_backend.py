@@ -130,9 +130,8 @@ class MujocoRobot:
             raise SimulationError(f"physics_dt must be in (0, 0.001] s, got {physics_dt}")
         n_sub = round(control_dt / physics_dt)
         if n_sub < 1 or abs(n_sub * physics_dt - control_dt) > 1e-9:
-            raise SimulationError(
-                f"control_dt ({control_dt} s) must be a whole multiple of physics_dt ({physics_dt} s)"
-            )
+            raise SimulationError(f"control_dt ({control_dt} s) must be a whole multiple of "
+                                  f"physics_dt ({physics_dt} s)")
         self.robot = robot
         self.seed = int(seed)
         self.friction = friction
@@ -346,10 +345,8 @@ class MujocoRobot:
         if self._delay:
             self._command_delayed(q_ref)
             return
-        if (
-            self._jit and type(q_ref) is np.ndarray and q_ref.dtype == np.float64
-            and q_ref.shape == self._q.shape
-        ):
+        if (self._jit and type(q_ref) is np.ndarray and q_ref.dtype == np.float64
+                and q_ref.shape == self._q.shape):
             out = kernels.command_clip(q_ref, self._ctrl_lo, self._ctrl_hi, _CLIP_TOL, self._ctrl,
                                        self._act, self._clipped_per_joint)
             if out >= 0:
@@ -368,10 +365,8 @@ class MujocoRobot:
         the oldest queued reference to the servos once the FIFO is full."""
         pending = self._pending
         out = -1
-        if (
-            self._jit and type(q_ref) is np.ndarray and q_ref.dtype == np.float64
-            and q_ref.shape == pending.shape
-        ):
+        if (self._jit and type(q_ref) is np.ndarray and q_ref.dtype == np.float64
+                and q_ref.shape == pending.shape):
             out = kernels.command_clip(q_ref, self._ctrl_lo, self._ctrl_hi, _CLIP_TOL, pending,
                                        self._identity, self._clipped_per_joint)
         if out < 0:
@@ -419,10 +414,8 @@ class MujocoRobot:
         kid = -1 if key is None else mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, key)
         if kid < 0:
             keys = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_KEY, k) for k in range(m.nkey)]
-            raise ModelError(
-                f"unknown keyframe {posture!r} in {self.robot.model_path}; "
-                f"keyframes: {', '.join(keys) or 'none'}"
-            )
+            raise ModelError(f"unknown keyframe {posture!r} in {self.robot.model_path}; "
+                             f"keyframes: {', '.join(keys) or 'none'}")
         mujoco.mj_resetDataKeyframe(m, d, kid)
         d.qvel[:] = 0.0
         d.xfrc_applied[:] = 0.0
@@ -514,9 +507,8 @@ class MujocoRobot:
             empty = np.zeros(0, dtype=int)
             return empty, empty
         geom = d.contact.geom
-        other = np.where(
-            geom[:, 0] == self._floor, geom[:, 1], np.where(geom[:, 1] == self._floor, geom[:, 0], -1)
-        )
+        other = np.where(geom[:, 0] == self._floor, geom[:, 1],
+                         np.where(geom[:, 1] == self._floor, geom[:, 0], -1))
         slots = self._pad_slot[other]
         idx = np.flatnonzero(slots >= 0)
         return idx, slots[idx]
@@ -546,11 +538,18 @@ class MujocoRobot:
 
     def foot_loads(self) -> tuple[float, float]:
         """Noise-free total normal force [N] on the left and the right sole (ground truth)."""
+        self.pad_loads(None)
+        (_, fl), (_, fr) = self._truth_sides
+        return float(fl.sum()), float(fr.sum())
+
+    def pad_loads(self, out: np.ndarray | None) -> None:
+        """Noise-free normal force [N] of every pad, the left sole's then the right's, into
+        ``out`` without allocating (each sole's sum is its `foot_loads`)."""
         if not self._truth_fresh:
             self._pad_forces(self._truth)
             self._truth_fresh = True
-        (_, fl), (_, fr) = self._truth_sides
-        return float(fl.sum()), float(fr.sum())
+        if out is not None:
+            np.copyto(out, self._truth)
 
     def pad_penetration(self) -> dict[str, np.ndarray]:
         """Depth of each pad into the floor [m] (≥ 0; 0 when it does not touch), sensor order."""
