@@ -130,9 +130,8 @@ class MujocoRobot:
             raise SimulationError(f"physics_dt must be in (0, 0.001] s, got {physics_dt}")
         n_sub = round(control_dt / physics_dt)
         if n_sub < 1 or abs(n_sub * physics_dt - control_dt) > 1e-9:
-            raise SimulationError(
-                f"control_dt ({control_dt} s) must be a whole multiple of physics_dt ({physics_dt} s)"
-            )
+            raise SimulationError(f"control_dt ({control_dt} s) must be a whole multiple of "
+                                  f"physics_dt ({physics_dt} s)")
         self.robot = robot
         self.seed = int(seed)
         self.friction = friction
@@ -193,7 +192,7 @@ class MujocoRobot:
         self._gyro = np.zeros(3)
         self._accel = np.zeros(3)
         self._t = 0.0
-        self._fresh = False
+        self._fresh = self._truth_fresh = False
         scale = []  # the noise std of each noisy reading, in the order they are drawn
         if self._encoder_noise > 0:
             scale += [self._encoder_noise] * n
@@ -274,10 +273,8 @@ class MujocoRobot:
         if not self._fresh:
             self._sample()
         (left, fl), (right, fr) = self._sides
-        return RobotState(
-            self._t, self._q.copy(), self._dq.copy(), {left: fl.copy(), right: fr.copy()},
-            self._gyro.copy(), self._accel.copy(),
-        )  # fmt: skip
+        return RobotState(self._t, self._q.copy(), self._dq.copy(), {left: fl.copy(), right: fr.copy()},
+                          self._gyro.copy(), self._accel.copy())
 
     def _sample(self) -> None:
         """Fill the reading buffers from the state after the last step (once per step)."""
@@ -288,7 +285,9 @@ class MujocoRobot:
         else:
             np.take(d.qpos, self._qadr, out=q)
         flat = self._flat
-        self._pad_forces(flat)
+        self._pad_forces(self._truth)  # kept: `foot_loads` of this step reuses it
+        self._truth_fresh = True
+        np.copyto(flat, self._truth)
         noise = self._noise
         if noise is not None:
             # one draw, encoders then pads: the same stream as one draw per vector and per foot
@@ -346,10 +345,8 @@ class MujocoRobot:
         if self._delay:
             self._command_delayed(q_ref)
             return
-        if (
-            self._jit and type(q_ref) is np.ndarray and q_ref.dtype == np.float64
-            and q_ref.shape == self._q.shape
-        ):
+        if (self._jit and type(q_ref) is np.ndarray and q_ref.dtype == np.float64
+                and q_ref.shape == self._q.shape):
             out = kernels.command_clip(q_ref, self._ctrl_lo, self._ctrl_hi, _CLIP_TOL, self._ctrl,
                                        self._act, self._clipped_per_joint)
             if out >= 0:
@@ -368,10 +365,8 @@ class MujocoRobot:
         the oldest queued reference to the servos once the FIFO is full."""
         pending = self._pending
         out = -1
-        if (
-            self._jit and type(q_ref) is np.ndarray and q_ref.dtype == np.float64
-            and q_ref.shape == pending.shape
-        ):
+        if (self._jit and type(q_ref) is np.ndarray and q_ref.dtype == np.float64
+                and q_ref.shape == pending.shape):
             out = kernels.command_clip(q_ref, self._ctrl_lo, self._ctrl_hi, _CLIP_TOL, pending,
                                        self._identity, self._clipped_per_joint)
         if out < 0:
@@ -403,7 +398,7 @@ class MujocoRobot:
                 if self._pushes:
                     self._apply_pushes()
                 mujoco.mj_step(m, d)
-        self._fresh = False
+        self._fresh = self._truth_fresh = False
         if self._eager:
             self._sample()
 
@@ -419,10 +414,8 @@ class MujocoRobot:
         kid = -1 if key is None else mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, key)
         if kid < 0:
             keys = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_KEY, k) for k in range(m.nkey)]
-            raise ModelError(
-                f"unknown keyframe {posture!r} in {self.robot.model_path}; "
-                f"keyframes: {', '.join(keys) or 'none'}"
-            )
+            raise ModelError(f"unknown keyframe {posture!r} in {self.robot.model_path}; "
+                             f"keyframes: {', '.join(keys) or 'none'}")
         mujoco.mj_resetDataKeyframe(m, d, kid)
         d.qvel[:] = 0.0
         d.xfrc_applied[:] = 0.0
@@ -438,7 +431,7 @@ class MujocoRobot:
         self._clipped_commands = 0
         self._clipped_per_joint = np.zeros(self.robot.n, dtype=int)
         self._rng = np.random.default_rng(self.seed)
-        self._fresh = False
+        self._fresh = self._truth_fresh = False
         self._fifo_head = 0
         self._fifo_filled = 0
         self._lag_started = False
@@ -514,9 +507,8 @@ class MujocoRobot:
             empty = np.zeros(0, dtype=int)
             return empty, empty
         geom = d.contact.geom
-        other = np.where(
-            geom[:, 0] == self._floor, geom[:, 1], np.where(geom[:, 1] == self._floor, geom[:, 0], -1)
-        )
+        other = np.where(geom[:, 0] == self._floor, geom[:, 1],
+                         np.where(geom[:, 1] == self._floor, geom[:, 0], -1))
         slots = self._pad_slot[other]
         idx = np.flatnonzero(slots >= 0)
         return idx, slots[idx]
@@ -546,10 +538,18 @@ class MujocoRobot:
 
     def foot_loads(self) -> tuple[float, float]:
         """Noise-free total normal force [N] on the left and the right sole (ground truth)."""
-        flat = self._truth
-        self._pad_forces(flat)
+        self.pad_loads(None)
         (_, fl), (_, fr) = self._truth_sides
         return float(fl.sum()), float(fr.sum())
+
+    def pad_loads(self, out: np.ndarray | None) -> None:
+        """Noise-free normal force [N] of every pad, the left sole's then the right's, into
+        ``out`` without allocating (each sole's sum is its `foot_loads`)."""
+        if not self._truth_fresh:
+            self._pad_forces(self._truth)
+            self._truth_fresh = True
+        if out is not None:
+            np.copyto(out, self._truth)
 
     def pad_penetration(self) -> dict[str, np.ndarray]:
         """Depth of each pad into the floor [m] (≥ 0; 0 when it does not touch), sensor order."""
@@ -584,9 +584,7 @@ class MujocoRobot:
         """Whole-robot CoM in the world frame [m]."""
         return self.data.subtree_com[0].copy()
 
-    def fell(
-        self, height_ratio: float = FALL_HEIGHT_RATIO, max_tilt: float = FALL_TILT
-    ) -> bool:
+    def fell(self, height_ratio: float = FALL_HEIGHT_RATIO, max_tilt: float = FALL_TILT) -> bool:
         """Fallen: torso CoM below ``height_ratio`` × its height at `reset`, or tilt >
         ``max_tilt`` [rad]."""
         return (
