@@ -24,6 +24,7 @@ import numpy as np
 from wbc import kernels
 from wbc.controller import compiled
 from wbc.controller.fused import FusedPaperTick
+from wbc.controller.fused_default import FusedDefaultTick
 from wbc.controller.sag import SagCompensation
 from wbc.controller.shadow import shadowing
 from wbc.exceptions import InvalidConfiguration, SensorError, SolverError, TaskDefinitionError
@@ -124,7 +125,7 @@ class WholeBodyController:
         self._check_stack(list(tasks))
         self._tasks = list(tasks)
         self._numpy_path(self._tasks)
-        self._fused = FusedPaperTick.build(self)
+        self._fused = FusedPaperTick.build(self) or FusedDefaultTick.build(self)
         self._old_tasks: list[Task] | None = None
         self._blend_start = 0.0
         self._blend_duration = 0.0
@@ -200,7 +201,7 @@ class WholeBodyController:
             self._blend_start = self.t
             self._blend_duration = duration
         self._tasks = new
-        self._fused = FusedPaperTick.build(self)
+        self._fused = FusedPaperTick.build(self) or FusedDefaultTick.build(self)
 
     def _kinematics(self) -> Kinematics:
         """The kinematics of the last tick (before the first: at the robot's posture)."""
