@@ -139,8 +139,11 @@ def test_states_the_fused_tick_leaves_to_the_ordinary_one(robot, state):
     assert np.abs(runs[0] - runs[1]).max() <= TOL
 
 
-def test_only_the_paper_stack_is_fused(robot):
-    assert default_stack(robot)._fused is None
+def test_which_stacks_are_fused(robot):
+    from wbc.controller.fused_default import FusedDefaultTick
+
+    assert type(paper_stack(robot)._fused) is FusedPaperTick
+    assert type(default_stack(robot)._fused) is FusedDefaultTick  # tests/test_fused_default.py
     with kernels.disabled():
         assert paper_stack(robot)._fused is None
     ctrl = paper_stack(robot)
