@@ -154,3 +154,33 @@ def test_a_solve_the_kernels_give_up_goes_to_the_reference(robot):
         assert np.abs(o1 - o2).max() <= TOL
     else:
         assert o1 == o2
+
+
+def test_a_planned_com_acceleration_and_single_support(robot):
+    """The sag compensation's planned CoM acceleration (its force is then Python's) and its
+    single-support blend, switched mid-run: the same as the ordinary tick."""
+    runs = []
+    for use in (True, False):
+        ctrl = _build(robot, True)
+        if not use:
+            ctrl._fused = None
+        rng = np.random.default_rng(9)
+        q = robot.posture()
+        ctrl.reset(q)
+        out = []
+        for k in range(800):
+            if k == 550:
+                ctrl.set_com_acceleration(np.array([0.3, -0.1, 0.2]))
+                ctrl.set_support("left")
+            if k == 700:
+                ctrl.set_com_acceleration(np.zeros(3))
+                ctrl.set_support(None)
+            q = ctrl.step(k * 1e-3, q + 1e-3 * rng.standard_normal(robot.n),
+                          _forces(robot, rng, k, "both")).copy()
+            sag = ctrl.sag_compensation
+            out.append(np.concatenate([q, ctrl.info.dq, sag.offset, sag._accel_force,
+                                       [sag.alpha]]))
+        if use:
+            assert ctrl.info.timings_ns["limits"] == 0
+        runs.append(np.array(out))
+    assert np.abs(runs[0] - runs[1]).max() <= TOL

@@ -56,13 +56,13 @@ if TYPE_CHECKING:
 
 __all__ = ["FusedDefaultTick", "default_tick"]
 
-_BASE = 34
+_BASE = 35
 """`paper_tick`'s 21 packed arrays, then the fade's (activation, direction, mask, a, lo,
-hi), the sag's (masks, 1/k, torque, offset, CoP shift, m a, Δq + offset), then the
-middle tasks' (`_FRAME` or `_POSTURE` each)."""
+hi), the sag's (masks, 1/k, torque, offset, CoP shift, m a, Δq + offset, the planned CoM
+acceleration), then the middle tasks' (`_FRAME` or `_POSTURE` each)."""
 _FRAME = 12  # world R (column-major), p, mask, R, p, J out, R_d, p_d, gain, velocity, error, e
 _POSTURE = 4  # desired, gain, error, e
-_NO_SAG = tuple(np.zeros(1) for _ in range(7))
+_NO_SAG = tuple(np.zeros(1) for _ in range(8))
 
 
 @njit
@@ -71,13 +71,15 @@ def default_tick(ref, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, 
                  copy, pos, vel, desired, velocity, align, align_x, align_y, planned, first, dt,
                  started, gate_scale, gate_out, com_gain, com_dt, com_error, injection, limit,
                  held, held_set, q_med, minus_beta, jl_error, damping, threshold, rank_tol,
-                 margin, rate, sag, sag_weight, sag_max, fixed_alpha, fixed_weight, q, lower,
-                 upper, q_ref, dq_out, table, leads, packed):
+                 margin, rate, sag, accel, sag_weight, sag_max, fixed_alpha, fixed_weight, q,
+                 lower, upper, q_ref, dq_out, table, leads, packed):
     """One tick of a default-shaped stack after Pinocchio's pass; the arguments and the
     first statuses are `paper_tick`'s (3: the forces need the estimator's analysis, 2: the
     CoM reference is not finite, 1: the task outputs written, the solve needs the reference,
     the fade's activation left as it was), and 4: Δq in ``work``'s state (and the solver's
-    direction written), the command refused by the compiled limits (not finite). Returns
+    direction written), the command refused by the compiled limits (not finite); 5, with
+    nothing written: the sag's planned CoM acceleration is not zero, its force ``m a`` is
+    the caller's (``SagCompensation.compiled_args``; ``accel`` True: given). Returns
     (status, ZMP code, joints held, joints clamped, speed scale, the sag's α).
 
     ``align``: the support alignment's finished shift (``align_x``, ``align_y``) added to
@@ -89,6 +91,13 @@ def default_tick(ref, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, 
     of `_BASE`'s docstring."""
     n = q.shape[0]
     nv = n + 6
+    if sag and not accel:  # a zero acceleration's force: zero (np.dot's, but for its sign)
+        a_com, force = _view(packed, 34), _view(packed, 32)
+        for i in range(3):
+            if a_com[i] != 0.0:
+                return 5, 0, 0, 0, 1.0, 0.5
+        for i in range(3):
+            force[i] = 0.0
     kin_buf, pos_l, pos_r, zmp_buf = (_view(packed, 0), _view(packed, 1), _view(packed, 2),
                                       _view(packed, 3))
     pos_l = pos_l.reshape((pos_l.shape[0] // 2, 2))
@@ -303,7 +312,10 @@ class FusedDefaultTick(FusedPaperTick):
         self._work = np.empty(_work_size(n, rows))
         o = rows * n + rows + n * n + 3 * n
         self._dq = self._work[o : o + n]  # the solver state's Δq
-        self._targets: tuple = ()
+        self._frames = tuple((task, None, None, None, None, None) for task in middle
+                             if type(task) is FrameTask)  # what was packed (none yet)
+        self._postures = tuple((task, None, None) for task in middle
+                               if type(task) is PostureTask)
         self._sag: SagCompensation | None = None
 
     @classmethod
@@ -327,16 +339,6 @@ class FusedDefaultTick(FusedPaperTick):
                 return None
         return cls(ctrl, feet, com, tuple(middle), limits)
 
-    def _current(self) -> tuple:
-        """The middle tasks' arrays their objects may reassign (targets, gains)."""
-        out = []
-        for task in self.middle:
-            if type(task) is FrameTask:
-                out += [task.R_desired, task.p_desired, task._gain, task.velocity]
-            else:
-                out += [task.desired, task._gain]
-        return tuple(out)
-
     def _pack_default(self, ctrl: WholeBodyController, regulator: DelayRobustDamping,
                       estimator: object) -> tuple:
         """`FusedPaperTick._pack`'s addresses, then those of `_BASE`'s docstring."""
@@ -349,7 +351,7 @@ class FusedDefaultTick(FusedPaperTick):
             extra += list(_NO_SAG)
         else:
             extra += [sag._masks, sag.inv_stiffness, sag.torque, sag.offset, sag.cop_shift,
-                      sag._accel_force, ctrl._dq_total]
+                      sag._accel_force, ctrl._dq_total, sag.com_acceleration]
         column_major = set()
         for task in self.middle:
             if type(task) is FrameTask:
@@ -371,10 +373,13 @@ class FusedDefaultTick(FusedPaperTick):
                 raise TypeError("a fused default tick's array is not a contiguous float64 "
                                 "array of the expected order")
         self._arrays = self._arrays + tuple(extra)
-        self._targets = self._current()
         self._sag = sag
         self._leads[:] = [task.lead if type(task) is FrameTask else 0.0
                           for task in self.middle]
+        self._frames = tuple((task, task.R_desired, task.p_desired, task._gain, task.velocity,
+                              task.lead) for task in self.middle if type(task) is FrameTask)
+        self._postures = tuple((task, task.desired, task._gain) for task in self.middle
+                               if type(task) is PostureTask)
         regulator, estimator, base = self._packed
         self._packed = (regulator, estimator, np.concatenate([base, np.array(
             [x for a in extra for x in (a.ctypes.data, a.size)], dtype=np.int64)]))
@@ -393,43 +398,44 @@ class FusedDefaultTick(FusedPaperTick):
         levels.append(StackLevel(None, self.limits.error))
         return levels
 
-    def _stale(self, regulator: object, estimator: object, sag: object) -> bool:
-        """True if an array the kernel takes by address may have been reassigned."""
-        packed = self._packed
-        if packed[0] is not regulator or packed[1] is not estimator or self._sag is not sag:
-            return True
-        for a, b in zip(self._current(), self._targets, strict=True):
-            if a is not b:
-                return True
-        leads = self._leads
-        for k, task in enumerate(self.middle):
-            if type(task) is FrameTask and task.lead != leads[k]:
-                return True
-        return False
-
-    def _handled(self, ctrl: WholeBodyController, t: float) -> bool | None:
+    def _ready(self, ctrl: WholeBodyController, t: float, regulator: object,
+               estimator: object) -> bool | None:
         """None if a state this kernel does not handle holds (then the ordinary tick), else
-        whether the support alignment's finished shift is to be added (`default_tick`)."""
-        for task in self.middle:
+        whether the support alignment's finished shift is to be added (`default_tick`); the
+        arrays re-packed first if an object reassigned one the kernel takes by address."""
+        sag = ctrl.sag_compensation
+        packed = self._packed
+        stale = packed[0] is not regulator or packed[1] is not estimator or self._sag is not sag
+        for task, R_d, p_d, gain, velocity, lead in self._frames:
+            if task._weight != 1.0 or task._max_step is not None or task.reference is not None:
+                return None
+            if (task.R_desired is not R_d or task.p_desired is not p_d
+                    or task._gain is not gain or task.velocity is not velocity
+                    or task.lead != lead):
+                if task.p_desired is None or task.R_desired is None:
+                    return None
+                stale = True
+        for task, desired, gain in self._postures:
             if task._weight != 1.0 or task._max_step is not None:
                 return None
-            if type(task) is FrameTask:
-                if (task.reference is not None or task.p_desired is None
-                        or task.R_desired is None):
+            if task.desired is not desired or task._gain is not gain:
+                if task.desired is None:
                     return None
-            elif task.desired is None:
-                return None
-        sag = ctrl.sag_compensation
+                stale = True
         if sag is not None and not (type(sag) is SagCompensation and sag.forces == "model"):
             return None
         com = self.com
         duration = com.align_to_support
         if duration is None:
-            return False
-        align = com._align
-        if align is None or not com._align_done or t - align[0] < duration:
-            return None
-        return com.reference is not None
+            align = False
+        else:
+            state = com._align
+            if state is None or not com._align_done or t - state[0] < duration:
+                return None
+            align = com.reference is not None
+        if stale:
+            self._pack_default(ctrl, regulator, estimator)
+        return align
 
     def step(self, ctrl: WholeBodyController, t: float, q: np.ndarray,
              forces: Mapping[str, np.ndarray] | None) -> int:
@@ -452,10 +458,10 @@ class FusedDefaultTick(FusedPaperTick):
                 or feet.p_desired is None or feet.R_desired is None
                 or (reference is None and com.desired is None)):
             return 0
-        align = self._handled(ctrl, t)
+        estimator = ctrl.zmp_estimator
+        align = self._ready(ctrl, t, regulator, estimator)
         if align is None:
             return 0
-        estimator = ctrl.zmp_estimator
         ctx, info, kin = ctrl._ctx, ctrl.info, ctrl.kin
         early = reference is None or type(reference) in TIME_ONLY
         kin.update_checked(q, reference=not early)
@@ -527,19 +533,15 @@ class FusedDefaultTick(FusedPaperTick):
                 scale = min(target, scale + step) if target > scale else max(target,
                                                                              scale - step)
         sag = ctrl.sag_compensation
-        if self._stale(regulator, estimator, sag):
-            self._pack_default(ctrl, regulator, estimator)
         packed = self._packed[2]
         if sag is None:
             fixed = None
             sag_weight = sag_max = fixed_alpha = fixed_weight = 0.0
-        else:  # SagCompensation.compiled_args' Python part
+        else:  # SagCompensation.compiled_args' Python part (m a: the kernel's if a = 0)
             fixed = sag._fixed
-            np.dot(kin._sole_views[2 * kin._ref_index], sag.com_acceleration,
-                   out=sag._accel_force)
-            sag._accel_force *= sag.mass
             fixed_alpha, fixed_weight = sag._blend()
             sag_weight, sag_max = sag.weight, sag.max_offset
+        accel = False
         while True:
             if estimate:
                 zmp_error, zmp_valid = _ZERO2, False
@@ -556,8 +558,14 @@ class FusedDefaultTick(FusedPaperTick):
                 0.0 if limit is None else limit, com._held, com._held_set, limits.q_med,
                 -limits._beta, limits.error, solver.damping, solver.threshold,
                 solver.rank_tol, solver.limit_margin, solver.limit_rate, fixed is not None,
-                sag_weight, sag_max, fixed_alpha, fixed_weight, q, robot.lower, robot.upper,
+                accel, sag_weight, sag_max, fixed_alpha, fixed_weight, q, robot.lower, robot.upper,
                 ctrl.q_ref, info.dq, self._table, self._leads, packed)
+            if status == 5:
+                np.dot(kin._sole_views[2 * kin._ref_index], sag.com_acceleration,
+                       out=sag._accel_force)
+                sag._accel_force *= sag.mass
+                accel = True
+                continue
             if status != 3:
                 break
             estimate = kinematics = False
