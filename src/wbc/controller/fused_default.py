@@ -241,17 +241,15 @@ def default_tick(ref, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, 
             saved[i] = activation[i]
         amin = solver_compiled.fade_activation(q, direction, lower, upper, margin, activation,
                                                rate, a, lo, hi)
-    if amin == 1.0:
-        status, nheld = solver_compiled.solve_stack(
-            J, e, offsets, jl_error, True, state, total_rows, damping, threshold, rank_tol,
-            True, q, lower, upper, lock)
-    else:  # the stack in y of Δq = a ⊙ y
+    bound_lo, bound_hi = lower, upper
+    if amin != 1.0:  # the stack in y of Δq = a ⊙ y
         for i in range(rows):
             for c in range(n):
                 J[i, c] = J[i, c] * a[c]
-        status, nheld = solver_compiled.solve_stack(
-            J, e, offsets, jl_error, True, state, total_rows, damping, threshold, rank_tol,
-            True, q, lo, hi, lock)
+        bound_lo, bound_hi = lo, hi
+    status, nheld = solver_compiled.solve_stack(  # one call site: one copy of the solver
+        J, e, offsets, jl_error, True, state, total_rows, damping, threshold, rank_tol, True,
+        q, bound_lo, bound_hi, lock)
     dq = state[:n]
     if status != 0:
         if margin > 0.0:
