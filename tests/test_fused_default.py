@@ -47,13 +47,17 @@ def _forces(robot, rng, k, kind):
     return out
 
 
-def _run(robot, ctrl, seed, ticks, forces, noise, push):
+def _run(robot, ctrl, seed, ticks, forces, noise, push, held=True):
     """A kinematic loop: the command, pulled back toward the start posture, plus seeded
-    noise, and with ``push`` a joint set that far inside its range limit every 40 ticks."""
+    noise, and with ``push`` a joint set that far inside its range limit every 40 ticks;
+    ``held``: from a held command, faded out over 0.3 s (the start fade)."""
     rng = np.random.default_rng(seed)
     q0 = robot.posture()
     q = q0.copy()
-    ctrl.reset(q)
+    if held:
+        ctrl.reset(q, q_command=q + 0.01 * rng.standard_normal(robot.n), start_blend=0.3)
+    else:
+        ctrl.reset(q)
     com = ctrl.task("com")
     com.reference = SquatReference(com.desired.copy(), 0.04, 2.0)
     out = []
@@ -84,7 +88,7 @@ def test_fused_tick_matches_the_ordinary_tick(robot, hands, seed, forces, push):
     ordinary._fused = None
     a, count = _run(robot, fused, seed, 900, forces, 2e-3, push)
     b, none = _run(robot, ordinary, seed, 900, forces, 2e-3, push)
-    assert none == 0 and count > 300  # fused once the support alignment is done (0.5 s)
+    assert none == 0 and count == 900  # the start fade and the support alignment too
     assert np.abs(a - b).max() <= TOL
     n = robot.n
     assert a[:, 2 * n : 3 * n].min() < 1.0  # the fade at work
@@ -99,7 +103,7 @@ def test_fused_tick_matches_the_numpy_path(robot, hands):
     a, count = _run(robot, fused, 3, 900, "both", 1e-3, 0.0)
     with kernels.disabled():
         c, _ = _run(robot, numpy, 3, 900, "both", 1e-3, 0.0)
-    assert count > 300
+    assert count == 900
     assert np.abs(a - c).max() <= TOL
 
 
