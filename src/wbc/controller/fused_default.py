@@ -291,11 +291,19 @@ class FusedDefaultTick(FusedPaperTick):
                     ctx.zmp = info.zmp = ctrl._measure_zmp(forces)
                 feet.compute(kin, ctx)
                 raise
-        had_align = com._align is not None
-        if not had_align and com.align_to_support is not None and kinematics:
-            kin.update_reference()  # the alignment's offset: from this tick's kinematics
-            kinematics = False
-        align, align_x, align_y, aligned = self._align(kin, t, pos, reference is not None)
+        state = com._align
+        had_align = state is not None
+        duration = com.align_to_support
+        if (duration is not None and had_align and com._align_done
+                and t - state[0] >= duration):  # the usual: done
+            offset = state[1]
+            align, align_x, align_y, aligned = (0 if reference is None else 1, offset[0],
+                                                offset[1], True)
+        else:
+            if not had_align and duration is not None and kinematics:
+                kin.update_reference()  # the alignment's offset: from this tick's kinematics
+                kinematics = False
+            align, align_x, align_y, aligned = self._align(kin, t, pos, reference is not None)
         planned = com._planned
         first = planned is None
         if first:
