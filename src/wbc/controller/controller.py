@@ -55,8 +55,8 @@ class TickInfo:
     """Diagnostics of the last tick, overwritten in place (copy what you keep).
 
     ``timings_ns``: duration of each stage of ``STAGES`` [ns] ("solve" includes the range
-    check, "limits" the sag offsets, the start fade and the command limits; on the paper
-    stack's fused tick, `wbc.controller.fused`, "kinematics" is Pinocchio's pass alone,
+    check, "limits" the sag offsets, the start fade and the command limits; on the fused
+    ticks, `wbc.controller.fused` and `fused_default`, "kinematics" is Pinocchio's pass alone,
     "tasks" the whole tick after it, "solve" and "limits" 0);
     ``saturated``: joints whose command was clamped by a position limit this tick;
     ``range_locked``: joints held at their range limit by a lock level of the solver this
