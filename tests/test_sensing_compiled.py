@@ -77,3 +77,69 @@ def test_limit_cycle_kernel_matches_python() -> None:
         np.testing.assert_array_equal(np.array(mons[0]._slow), mons[1]._slow)
     assert mons[0].log.to_list() == mons[1].log.to_list()
     assert any(e["kind"] == "limit_cycle" for e in mons[0].log.to_list())
+
+
+def _force_readings(k: int, rng: np.random.Generator, weight: float) -> tuple[dict, float | None]:
+    """Sole readings with each kind of fault in turn, and the left load share the CoM predicts."""
+    share = 0.5 + (0.25 * np.sin(2 * np.pi * k / 900) if 600 < k < 2300 else 0.0)
+    if 2300 <= k < 3100:
+        share = 0.8
+    left = np.full(4, share * weight / 4) + rng.normal(scale=0.2, size=4)
+    right = np.full(4, (1 - share) * weight / 4) + rng.normal(scale=0.2, size=4)
+    if 300 < k < 500:  # an unloaded channel's noise around 0 N (below it too)
+        right[2] = rng.normal(scale=0.5)
+    if 1000 < k < 1300:  # stuck
+        left[1] = 7.25
+    if 1500 < k < 1900:  # zeroed while loaded, the total low
+        right[0] = 0.0
+        right[1:] *= 0.6
+    if k in (2100, 2101, 2350):
+        left[3] = np.nan if k != 2350 else np.inf
+    if 2500 < k < 3000:  # swapped
+        left, right = right, left
+    if 3300 < k < 3600:  # too heavy
+        left *= 1.4
+        right *= 1.4
+    if 3700 < k < 3750:  # in the air: the same zeros every tick
+        left[:] = 0.0
+        right[:] = 0.0
+    alpha_kin = None if k % 97 == 5 else share
+    return {"left": left, "right": right}, alpha_kin
+
+
+def test_force_quiet_matches_python(monkeypatch: pytest.MonkeyPatch) -> None:
+    from wbc.sensing import plausibility
+    from wbc.sensing.plausibility import ForcePlausibility
+
+    quiet = []
+    kernel = plausibility.force_quiet
+    monkeypatch.setattr(plausibility, "force_quiet", lambda *a: quiet.append(kernel(*a)) or quiet[-1])
+    rng = np.random.default_rng(5)
+    weight = 86.5
+    checks = [ForcePlausibility(weight, log=FaultLog(), jit=j) for j in (False, True)]
+    for k in range(4500):
+        t = 0.001 * k
+        forces, alpha_kin = _force_readings(k, rng, weight)
+        if k == 4000:
+            forces = None
+        elif k == 4001:
+            forces = {side: v.astype(np.float32) for side, v in forces.items()}
+        upright = not 4100 < k < 4200
+        outs = [c.update(t, forces, alpha_kin, upright=upright) for c in checks]
+        assert (outs[0] is None) == (outs[1] is None)
+        assert (outs[0] is forces) == (outs[1] is forces)
+        if outs[0] is not None:
+            for side in ("left", "right"):
+                np.testing.assert_array_equal(outs[0][side], outs[1][side])
+        a, b = checks
+        assert a.dropped == b.dropped
+        assert (a.total_lp, a.alpha_lp, a.alpha_kin_lp) == (b.total_lp, b.alpha_lp, b.alpha_kin_lp)
+        assert (a._low, a._high, a._swap, a._total_ok, a._swap_ok, a._runs) == (
+            b._low, b._high, b._swap, b._total_ok, b._swap_ok, b._runs)
+        np.testing.assert_array_equal(a._prev, b._prev)  # NaN where a NaN was read
+        assert (a._run, a._others, a._zero_run, a._good) == (b._run, b._others, b._zero_run, b._good)
+    events = checks[0].log.to_list()
+    assert events == checks[1].log.to_list()
+    kinds = {e["kind"] for e in events}
+    assert {"force_stuck", "force_zero", "force_invalid", "feet_swapped", "force_total_high"} <= kinds
+    assert quiet.count(1) > 500 and quiet.count(2) > 50 and quiet.count(0) > 100

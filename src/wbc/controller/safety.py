@@ -390,10 +390,11 @@ class SafetySupervisor:
         self.faults = FaultLog()
         w = robot.total_mass * GRAVITY if weight is None else weight
         k = (len(robot.feet["left"].sensor_xy), len(robot.feet["right"].sensor_xy))
-        self.forces = ForcePlausibility(w, *k, dt=self.dt, log=self.faults, **dict(force or {}))
+        jit = {"jit": controller.jit}  # the checks take the controller's path by default
+        self.forces = ForcePlausibility(w, *k, dt=self.dt, log=self.faults,
+                                        **(jit | dict(force or {})))
         self.gate: RegulatorGate | None = controller.regulator_gate()
         self.off_faults = REGULATOR_OFF_FAULTS
-        jit = {"jit": controller.jit}  # the checks take the controller's path by default
         self.encoders = EncoderPlausibility(robot.velocity_limit, self.dt, robot.joint_names,
                                             log=self.faults, **(jit | dict(encoder or {})))
         if not (isinstance(nominal_delay, int | np.integer) and nominal_delay >= 0):

@@ -2,7 +2,8 @@
 
 Each kernel does what its NumPy or Python reference does, in the same order of operations
 (bit for bit): `echo_lag` the history search of `LatencyMonitor.update`, `limit_cycle_track`
-the filters of `LimitCycleMonitor.update`. They save the per-call overhead of the dozen small
+the filters of `LimitCycleMonitor.update`, `force_quiet` a tick of `ForcePlausibility.update`
+with no fault open and nothing to report. They save the per-call overhead of the dozen small
 NumPy calls or Python method calls a tick costs otherwise.
 """
 
@@ -12,7 +13,16 @@ import math
 
 from wbc.kernels import njit
 
-__all__ = ["echo_lag", "limit_cycle_track"]
+__all__ = ["FORCE_PARAMS", "FORCE_SLOTS", "echo_lag", "force_quiet", "limit_cycle_track"]
+
+#: the slots of `ForcePlausibility`'s state array (counters and flags as floats, exact)
+FORCE_SLOTS = ("has_prev", "has_total", "total_lp", "has_alpha", "alpha_lp", "alpha_kin_lp",
+               "low", "high", "swap", "total_ok", "swap_ok", "zero_any", "runs", "invalid_open")
+(_HAS_PREV, _HAS_TOTAL, _TOTAL, _HAS_ALPHA, _ALPHA, _ALPHA_KIN, _LOW, _HIGH, _SWAP, _TOTAL_OK,
+ _SWAP_OK, _ZERO_ANY, _RUNS, _INVALID_OPEN) = range(len(FORCE_SLOTS))
+#: the order of `force_quiet`'s parameter array
+FORCE_PARAMS = ("negative_limit", "max_force", "a", "weight", "total_low", "total_high",
+                "total_ticks", "swap_ticks")
 
 
 @njit
@@ -93,3 +103,82 @@ def limit_cycle_track(slow, ms, zl, zr, use_l, use_r, w_diff, watch_loads, a, b,
     if other > level:
         level = other
     return level
+
+
+@njit
+def force_quiet(fl, fr, prev, st, p, alpha_kin, upright):
+    """A tick of `ForcePlausibility.update` (readings ``fl``, ``fr``; the previous ones
+    ``prev``; the state ``st``, `FORCE_SLOTS`; the parameters ``p``, `FORCE_PARAMS`;
+    ``alpha_kin`` NaN for None) when no fault is open and none opens, clears or needs a
+    channel loop. Returns 0 with nothing changed when the tick is not such one (the reference
+    must run it), 1 when it updated the state and ``prev``, 2 the same with a reading < 0 (to
+    pass on as 0 N). The sums run left to right, as Python's ``sum``."""
+    nl = fl.shape[0]
+    nr = fr.shape[0]
+    if nl + nr != prev.shape[0] or st[_INVALID_OPEN] != 0.0:
+        return 0
+    total = 0.0
+    for i in range(nl):
+        total += fl[i]
+    for i in range(nr):
+        total += fr[i]
+    if not math.isfinite(total):
+        return 0
+    low = math.inf
+    high = -math.inf
+    for i in range(nl + nr):
+        v = fl[i] if i < nl else fr[i - nl]
+        low = min(low, v)
+        high = max(high, v)
+        if st[_HAS_PREV] != 0.0 and v == prev[i]:  # a repeated reading: the stuck check
+            return 0
+    if not (low >= p[0] and high <= p[1]) or st[_RUNS] != 0.0:
+        return 0
+    wl = 0.0
+    wr = 0.0
+    for i in range(nl):  # the positive readings (all of them when low > 0)
+        if fl[i] > 0.0:
+            wl += fl[i]
+    for i in range(nr):
+        if fr[i] > 0.0:
+            wr += fr[i]
+    w = wl + wr
+    a = p[2]
+    total_lp = w if st[_HAS_TOTAL] == 0.0 else st[_TOTAL] + a * (w - st[_TOTAL])
+    n_low, n_high, total_ok = st[_LOW], st[_HIGH], st[_TOTAL_OK]
+    has_alpha, am, ak = st[_HAS_ALPHA], st[_ALPHA], st[_ALPHA_KIN]
+    swap, swap_ok = st[_SWAP], st[_SWAP_OK]
+    if upright:
+        weight, total_low, total_high = p[3], p[4], p[5]
+        ratio = total_lp / weight
+        n_low = n_low + 1.0 if ratio < total_low else 0.0
+        n_high = n_high + 1.0 if ratio > total_high else 0.0
+        if n_low != 0.0 or st[_ZERO_ANY] != 0.0 or n_high >= p[6]:
+            return 0
+        if abs(ratio - 1.0) < 0.5 * min(1.0 - total_low, total_high - 1.0):
+            total_ok += 1.0
+        else:
+            total_ok = 0.0
+        if math.isfinite(alpha_kin) and not (wl + wr < 0.2 * weight):
+            alpha = wl / (wl + wr)
+            if has_alpha == 0.0:
+                am, ak = alpha, alpha_kin
+                has_alpha = 1.0
+            else:
+                am += a * (alpha - am)
+                ak += a * (alpha_kin - ak)
+            off_centre = abs(ak - 0.5) > 0.12
+            swapped = off_centre and abs(am - ak) > 0.2 and abs(1.0 - am - ak) < 0.5 * abs(am - ak)
+            swap = swap + 1.0 if swapped else 0.0
+            if swap >= p[7]:
+                return 0
+            swap_ok = swap_ok + 1.0 if off_centre and abs(am - ak) < 0.1 else 0.0
+    for i in range(nl + nr):
+        prev[i] = fl[i] if i < nl else fr[i - nl]
+    st[_HAS_PREV] = 1.0
+    st[_HAS_TOTAL] = 1.0
+    st[_TOTAL] = total_lp
+    st[_LOW], st[_HIGH], st[_TOTAL_OK] = n_low, n_high, total_ok
+    st[_HAS_ALPHA], st[_ALPHA], st[_ALPHA_KIN] = has_alpha, am, ak
+    st[_SWAP], st[_SWAP_OK] = swap, swap_ok
+    return 2 if low < 0.0 else 1

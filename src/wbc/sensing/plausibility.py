@@ -64,7 +64,9 @@ from typing import Any
 
 import numpy as np
 
+from wbc import kernels
 from wbc.exceptions import SafetyConfigError
+from wbc.sensing.compiled import FORCE_PARAMS, FORCE_SLOTS, force_quiet
 from wbc.sensing.encoders import EncoderPlausibility
 from wbc.sensing.faultlog import FaultEvent, FaultLog
 from wbc.sensing.latency import LatencyMonitor
@@ -85,6 +87,41 @@ _DROP_FOOT = "ZMP term of this foot dropped (the other foot's ZMP only)"
 _DROP_BOTH = "ZMP term dropped (CoM-velocity damping from the encoders only)"
 
 
+class _Slot:
+    """A counter (``cast`` int) or flag (bool) kept in the state array ``_st``, which the
+    compiled tick `force_quiet` shares."""
+
+    def __init__(self, name: str, cast: type):
+        self.i, self.cast = FORCE_SLOTS.index(name), cast
+
+    def __get__(self, obj: Any, cls: Any = None) -> Any:
+        return self if obj is None else self.cast(obj._st[self.i])
+
+    def __set__(self, obj: Any, value: Any) -> None:
+        obj._st[self.i] = value
+
+
+class _Optional:
+    """A float or None in the state array ``_st`` (its value slot and a has-value slot)."""
+
+    def __init__(self, name: str, has: str):
+        self.i, self.has = FORCE_SLOTS.index(name), FORCE_SLOTS.index(has)
+
+    def __get__(self, obj: Any, cls: Any = None) -> Any:
+        if obj is None:
+            return self
+        return float(obj._st[self.i]) if obj._st[self.has] else None
+
+    def __set__(self, obj: Any, value: float | None) -> None:
+        obj._st[self.has] = value is not None
+        if value is not None:
+            obj._st[self.i] = value
+
+
+_F8 = np.dtype(np.float64)
+_HAS_PREV = FORCE_SLOTS.index("has_prev")
+
+
 def _floats(values: Any) -> list[float]:
     try:
         return values.tolist()
@@ -98,8 +135,21 @@ class ForcePlausibility:
     weight [N]: the robot's weight (total mass × g); n_left, n_right: sensors per foot; dt [s];
     log: the `FaultLog` to report to. See the module docstring for the checks. `update` returns
     the forces to give the controller: the same arrays, zeros for a dropped foot, or None when
-    both are dropped.
+    both are dropped. jit: a tick with no fault open and nothing to report in one compiled call
+    (`wbc.sensing.compiled.force_quiet`; None: when numba is available), the same results.
     """
+
+    total_lp = _Optional("total_lp", "has_total")
+    alpha_lp = _Optional("alpha_lp", "has_alpha")
+    alpha_kin_lp = _Optional("alpha_kin_lp", "has_alpha")
+    _low = _Slot("low", int)
+    _high = _Slot("high", int)
+    _swap = _Slot("swap", int)
+    _total_ok = _Slot("total_ok", int)
+    _swap_ok = _Slot("swap_ok", int)
+    _zero_any = _Slot("zero_any", bool)
+    _runs = _Slot("runs", int)
+    _invalid_open = _Slot("invalid_open", bool)
 
     def __init__(
         self,
@@ -122,6 +172,7 @@ class ForcePlausibility:
         swap_time: float = 0.3,
         recover_time: float = 1.0,
         invalid_hold: float = 0.5,
+        jit: bool | None = None,
     ):
         self.weight = real(weight, "robot weight [N]", SafetyConfigError, minimum=0.0, strict=True)
         self.dt = real(dt, "dt [s]", SafetyConfigError, minimum=0.0, strict=True)
@@ -150,12 +201,21 @@ class ForcePlausibility:
         self.recover_ticks = max(1, round(recover_time / self.dt))
         self.invalid_ticks = max(1, round(invalid_hold / self.dt))
         self._zeros = {side: np.zeros(k) for side, k in zip(SIDES, self.n, strict=True)}
+        self._jit = kernels.resolve(jit)
+        self._st = np.zeros(len(FORCE_SLOTS))
+        self._prev_a = np.zeros(sum(self.n))
+        values = {"negative_limit": self.negative_limit, "max_force": self.max_force, "a": self._a,
+                  "weight": self.weight, "total_low": self.total_low,
+                  "total_high": self.total_high, "total_ticks": self.total_ticks,
+                  "swap_ticks": self.swap_ticks}
+        self._p = np.array([values[name] for name in FORCE_PARAMS], dtype=float)
         self.reset()
 
     def reset(self) -> None:
         """Forget the history (all feet trusted again)."""
         k = sum(self.n)
-        self._prev: list[float] | None = None
+        self._st[:] = 0.0
+        self._prev = None
         self._runs = 0
         self._invalid_open = False
         self._zero_run = [0] * k
@@ -171,6 +231,17 @@ class ForcePlausibility:
         self._swap_ok = 0
         self.dropped = {side: False for side in SIDES}
         self._causes: dict[tuple[str, str], str] = {}  # (kind, source) -> side or "both"
+
+    @property
+    def _prev(self) -> list[float] | None:
+        """The previous tick's readings (kept in ``_prev_a`` for the compiled tick)."""
+        return self._prev_a.tolist() if self._st[_HAS_PREV] else None
+
+    @_prev.setter
+    def _prev(self, vals: list[float] | None) -> None:
+        self._st[_HAS_PREV] = vals is not None
+        if vals is not None:
+            self._prev_a[:] = vals
 
     # -- helpers ---------------------------------------------------------------------------
     def _channel(self, i: int) -> str:
@@ -204,6 +275,19 @@ class ForcePlausibility:
         """
         if forces is None:
             return None
+        if self._jit and not self._causes and type(forces) is dict:
+            fl, fr = forces.get("left"), forces.get("right")
+            if (type(fl) is np.ndarray and type(fr) is np.ndarray and fl.dtype is _F8
+                    and fr.dtype is _F8 and fl.ndim == 1 and fr.ndim == 1):
+                code = force_quiet(fl, fr, self._prev_a, self._st, self._p,
+                                   math.nan if alpha_kin is None else alpha_kin, upright)
+                if code:
+                    dropped = self.dropped
+                    dropped["left"] = dropped["right"] = False
+                    if code == 1:
+                        return forces
+                    return {"left": np.maximum(fl, 0.0) if fl.min() < 0.0 else fl,
+                            "right": np.maximum(fr, 0.0) if fr.min() < 0.0 else fr}
         try:
             fl, fr = forces["left"], forces["right"]
             vl, vr = _floats(fl), _floats(fr)
