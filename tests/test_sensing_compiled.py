@@ -143,3 +143,48 @@ def test_force_quiet_matches_python(monkeypatch: pytest.MonkeyPatch) -> None:
     kinds = {e["kind"] for e in events}
     assert {"force_stuck", "force_zero", "force_invalid", "feet_swapped", "force_total_high"} <= kinds
     assert quiet.count(1) > 500 and quiet.count(2) > 50 and quiet.count(0) > 100
+
+
+def test_imu_up_matches_python() -> None:
+    from wbc.controller.safety import FallDetector
+    from wbc.model.robot import load_robot
+
+    robot = load_robot("hoap3")
+    rng = np.random.default_rng(11)
+    falls = [FallDetector(robot, 0.001, jit=j) for j in (False, True)]
+    for f in falls:
+        f.reset(np.array([0.3, -0.2, 9.7]))
+    for k in range(3000):
+        gyro = rng.normal(scale=0.5 if k < 2000 else 40.0, size=3)
+        accel = np.array([0.0, 0.0, 9.81]) + rng.normal(scale=1.0 if k % 7 else 4.0, size=3)
+        if k % 31 == 0:
+            gyro[k % 3] = np.nan
+        if k % 37 == 0:
+            accel[k % 3] = np.inf
+        if k % 101 == 0:
+            accel[:] = 0.0
+        for f in falls:
+            f._update_up(gyro, accel)
+        assert falls[0].up == falls[1].up
+    falls[1]._update_up(None, accel)  # no gyro: the Python path
+    falls[0]._update_up(None, accel)
+    assert falls[0].up == falls[1].up
+
+
+@pytest.mark.parametrize("bad", [None, np.nan, np.inf, -np.inf, 1e300, 1.7e308, -1e299])
+def test_copy_finite_matches_numpy(bad: float | None) -> None:
+    from wbc.sensing.compiled import copy_finite
+
+    src = np.linspace(-2.0, 2.0, 28)
+    if bad is not None:
+        src[5] = bad
+        src[20] = bad
+    dst = np.zeros(28)
+    copied = copy_finite(src, dst)
+    with np.errstate(over="ignore"):
+        finite = np.isfinite(src.sum())
+    if copied < 0:  # undecided: only for huge finite values, and nothing copied
+        assert np.all(np.isfinite(src)) and np.max(np.abs(src)) >= 1e300 and not dst.any()
+    else:
+        assert bool(copied) == finite
+        np.testing.assert_array_equal(dst, src if finite else np.zeros(28))

@@ -48,6 +48,7 @@ from wbc.controller.controller import WholeBodyController
 from wbc.exceptions import SafetyConfigError, WbcError
 from wbc.interface import RobotState
 from wbc.model.robot import SIDES
+from wbc.sensing.compiled import copy_finite, imu_up
 from wbc.sensing.limit_cycle import LimitCycleMonitor
 from wbc.sensing.plausibility import (
     EncoderPlausibility,
@@ -61,6 +62,8 @@ __all__ = ["FallDetector", "SafetySupervisor", "Watchdog", "support_polygon"]
 
 GRAVITY = 9.81
 SAFE_STATE_ACTION = "controller stopped; q_ref held at the last command"
+_SHAPE3 = (3,)
+_F8 = np.dtype(np.float64)
 
 
 #: faults during which the ZMP regulator is faded out (a command delay only beyond the
@@ -168,7 +171,7 @@ class FallDetector:
     (the soles whose lowest corner along gravity is within 2 cm of the lowest), never from the
     force sensors, which may be the faulty part. jit: the geometry in compiled calls
     (``wbc.kernels.fall_geometry``, ``polygon_outside``; None: when numba is available), the
-    same to rounding.
+    same to rounding, and the IMU filter (``wbc.sensing.compiled.imu_up``), bit for bit.
     """
 
     def __init__(
@@ -227,6 +230,11 @@ class FallDetector:
 
     def _update_up(self, gyro: np.ndarray | None, accel: np.ndarray | None) -> None:
         u0, u1, u2 = self.up
+        if (self._jit and type(gyro) is np.ndarray and type(accel) is np.ndarray
+                and gyro.shape == _SHAPE3 == accel.shape and gyro.dtype == accel.dtype == _F8):
+            self.up = list(imu_up(u0, u1, u2, gyro, accel, self.dt * self.EVERY,
+                                  min(1.0, self.k * self.EVERY), 0.7 * GRAVITY, 1.3 * GRAVITY))
+            return
         if gyro is not None:
             w0, w1, w2 = gyro.tolist() if type(gyro) is np.ndarray else (float(v) for v in gyro)
             if math.isfinite(w0 + w1 + w2):
@@ -408,6 +416,7 @@ class SafetySupervisor:
         self.limit_cycle = LimitCycleMonitor(w, self.dt, log=self.faults, **jit)
         self.watchdog = Watchdog(self.dt if budget is None else budget)
         self.q_ref = robot.posture()
+        self._jit = kernels.resolve(controller.jit)
         self.safe_state: dict[str, Any] | None = None
         self.t_prev: float | None = None
         self.elapsed = self.dt
@@ -511,9 +520,15 @@ class SafetySupervisor:
         c1 = time.perf_counter()
         q_ref = self.controller.step(t, q, forces)
         self.last_controller_s = time.perf_counter() - c1
-        if math.isfinite(q_ref.sum()):
-            self.q_ref[:] = q_ref
-        else:
+        copied = -1
+        if self._jit and type(q_ref) is np.ndarray and q_ref.dtype == _F8 and q_ref.ndim == 1 and (
+                q_ref.shape == self.q_ref.shape):
+            copied = copy_finite(q_ref, self.q_ref)
+        if copied < 0:  # the reference check
+            copied = math.isfinite(q_ref.sum())
+            if copied:
+                self.q_ref[:] = q_ref
+        if not copied:
             log.report(t, "command_nonfinite", "controller", "the controller produced NaN/inf",
                        "previous command held")
         for code in self.controller.info.faults:

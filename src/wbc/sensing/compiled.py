@@ -3,8 +3,9 @@
 Each kernel does what its NumPy or Python reference does, in the same order of operations
 (bit for bit): `echo_lag` the history search of `LatencyMonitor.update`, `limit_cycle_track`
 the filters of `LimitCycleMonitor.update`, `force_quiet` a tick of `ForcePlausibility.update`
-with no fault open and nothing to report. They save the per-call overhead of the dozen small
-NumPy calls or Python method calls a tick costs otherwise.
+with no fault open and nothing to report, `imu_up` the IMU filter of
+`FallDetector._update_up`, `copy_finite` the supervisor's check of a command. They save the
+per-call overhead of the dozen small NumPy calls or Python method calls a tick costs otherwise.
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ import math
 
 from wbc.kernels import njit
 
-__all__ = ["FORCE_PARAMS", "FORCE_SLOTS", "echo_lag", "force_quiet", "limit_cycle_track"]
+__all__ = ["FORCE_PARAMS", "FORCE_SLOTS", "copy_finite", "echo_lag", "force_quiet", "imu_up",
+           "limit_cycle_track"]
 
 #: the slots of `ForcePlausibility`'s state array (counters and flags as floats, exact)
 FORCE_SLOTS = ("has_prev", "has_total", "total_lp", "has_alpha", "alpha_lp", "alpha_kin_lp",
@@ -182,3 +184,40 @@ def force_quiet(fl, fr, prev, st, p, alpha_kin, upright):
     st[_HAS_ALPHA], st[_ALPHA], st[_ALPHA_KIN] = has_alpha, am, ak
     st[_SWAP], st[_SWAP_OK] = swap, swap_ok
     return 2 if low < 0.0 else 1
+
+
+@njit
+def imu_up(u0, u1, u2, gyro, accel, h, kk, lo, hi):
+    """`FallDetector._update_up` on the up vector ``(u0, u1, u2)`` with readings ``gyro``,
+    ``accel`` (3,): the gyro's rotation over ``h`` [s], the accelerometer's pull of gain ``kk``
+    when its norm is in (``lo``, ``hi``), normalised; returns the new up vector (the old one
+    when the result has no finite, non-zero norm)."""
+    v0, v1, v2 = u0, u1, u2
+    w0, w1, w2 = gyro[0], gyro[1], gyro[2]
+    if math.isfinite(w0 + w1 + w2):
+        u0, u1, u2 = (u0 - h * (w1 * u2 - w2 * u1), u1 - h * (w2 * u0 - w0 * u2),
+                      u2 - h * (w0 * u1 - w1 * u0))
+    a0, a1, a2 = accel[0], accel[1], accel[2]
+    n = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    if math.isfinite(n) and lo < n < hi:
+        k = kk / n
+        u0 += k * a0 - kk * u0
+        u1 += k * a1 - kk * u1
+        u2 += k * a2 - kk * u2
+    n = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    if math.isfinite(n) and n > 0:
+        return u0 / n, u1 / n, u2 / n
+    return v0, v1, v2
+
+
+@njit
+def copy_finite(src, dst):
+    """``dst[:] = src`` when ``src.sum()`` is finite: 1; 0 when it is not (nothing copied);
+    -1 when undecided (a finite value ≥ 1e300, whose sum may overflow: nothing copied)."""
+    for i in range(src.shape[0]):
+        v = src[i]
+        if not abs(v) < 1e300:
+            return -1 if math.isfinite(v) else 0
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+    return 1
