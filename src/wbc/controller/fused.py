@@ -290,36 +290,15 @@ class FusedPaperTick:
             return None
         return cls(ctrl, feet, com, limits)
 
-    def step(self, ctrl: WholeBodyController, t: float, q: np.ndarray,
-             forces: Mapping[str, np.ndarray] | None) -> int:
-        """The tick from the kinematics on, into ``ctrl`` (its kinematics, ZMP measurement,
-        command, `TickInfo`); returns the time [ns] Pinocchio's pass ended, or 0 (nothing
-        done) if this tick cannot be fused: the stack is not the one built for, or a blend,
-        the start fade, the sag compensation, the solver's fade, a NumPy regulator,
-        the CoM task on x, y only or with the support alignment, a weight below 1, a target
-        not set. (Checked each tick: each can change between ticks.)
-
-        A CoM reference of a `TIME_ONLY` kind (or none) is called before the kinematics'
-        reference-frame update and the ZMP estimate, which the kernel then runs; any other
-        is called after both, as in the ordinary tick (it may read them)."""
-        feet, com, limits = self.feet, self.com, self.limits
-        solver = ctrl.solver
-        regulator = gate = com._active
-        if type(gate) is RegulatorGate:
-            regulator = gate.inner
-        else:
-            gate = None
-        reference = com.reference
-        if (ctrl._tasks is not self.stack or ctrl._old_tasks is not None
-                or ctrl._start is not None or ctrl.sag_compensation is not None
-                or solver.limit_margin > 0.0 or not solver.jit
-                or type(regulator) is not DelayRobustDamping or not regulator.jit
-                or com.align_to_support is not None or com._rows != 3
-                or feet._weight != 1.0 or com._weight != 1.0 or limits._weight != 1.0
-                or feet.p_desired is None or feet.R_desired is None
-                or (reference is None and com.desired is None)):
-            return 0
-        estimator = ctrl.zmp_estimator
+    def _inputs(self, ctrl: WholeBodyController, t: float, q: np.ndarray,
+                forces: Mapping[str, np.ndarray] | None, reference: object,
+                estimator: object) -> tuple:
+        """The tick's inputs, shared by the fused ticks: the kinematics (Pinocchio's pass; the
+        reference-frame update left to the kernel for a `TIME_ONLY` CoM reference), whether
+        the kernel estimates the ZMP from ``forces`` (else the ordinary estimate, here), and
+        the CoM target from its reference. Returns ``(t_kin, kinematics, estimate, zmp, fl,
+        fr, pos, vel, desired, velocity, copy)``."""
+        feet, com = self.feet, self.com
         ctx, info, kin = ctrl._ctx, ctrl.info, ctrl.kin
         early = reference is None or type(reference) in TIME_ONLY
         kin.update_checked(q, reference=not early)
@@ -366,6 +345,60 @@ class FusedPaperTick:
                     ctx.zmp = info.zmp = ctrl._measure_zmp(forces)
                 feet.compute(kin, ctx)
                 raise
+        return t_kin, kinematics, estimate, zmp, fl, fr, pos, vel, desired, velocity, copy
+
+    @staticmethod
+    def _gate_and_estimate(gate: RegulatorGate | None, estimator: object, estimate: bool,
+                           dt: float) -> tuple:
+        """``(neg_tol, f_limit, min_load)`` of the kernel's ZMP estimate (zeros without it) and
+        ``(scale, gate_out)`` of the supervisor's gate: `RegulatorGate.update`'s ramp (it does
+        not read the regulator's output), or 1 and a dummy without a gate."""
+        if estimate:
+            neg_tol, f_limit = estimator.negative_tolerance, estimator._limit
+            min_load = estimator.min_load
+        else:
+            neg_tol = f_limit = min_load = 0.0
+        if gate is None:
+            return neg_tol, f_limit, min_load, 1.0, _GATE_OUT
+        scale, target, gate_out = gate.scale, gate.target, gate.output
+        if scale != target:
+            step = dt / gate.ramp if gate.ramp > 0 else 1.0
+            scale = min(target, scale + step) if target > scale else max(target, scale - step)
+        return neg_tol, f_limit, min_load, scale, gate_out
+
+    def step(self, ctrl: WholeBodyController, t: float, q: np.ndarray,
+             forces: Mapping[str, np.ndarray] | None) -> int:
+        """The tick from the kinematics on, into ``ctrl`` (its kinematics, ZMP measurement,
+        command, `TickInfo`); returns the time [ns] Pinocchio's pass ended, or 0 (nothing
+        done) if this tick cannot be fused: the stack is not the one built for, or a blend,
+        the start fade, the sag compensation, the solver's fade, a NumPy regulator,
+        the CoM task on x, y only or with the support alignment, a weight below 1, a target
+        not set. (Checked each tick: each can change between ticks.)
+
+        A CoM reference of a `TIME_ONLY` kind (or none) is called before the kinematics'
+        reference-frame update and the ZMP estimate, which the kernel then runs; any other
+        is called after both, as in the ordinary tick (it may read them)."""
+        feet, com, limits = self.feet, self.com, self.limits
+        solver = ctrl.solver
+        regulator = gate = com._active
+        if type(gate) is RegulatorGate:
+            regulator = gate.inner
+        else:
+            gate = None
+        reference = com.reference
+        if (ctrl._tasks is not self.stack or ctrl._old_tasks is not None
+                or ctrl._start is not None or ctrl.sag_compensation is not None
+                or solver.limit_margin > 0.0 or not solver.jit
+                or type(regulator) is not DelayRobustDamping or not regulator.jit
+                or com.align_to_support is not None or com._rows != 3
+                or feet._weight != 1.0 or com._weight != 1.0 or limits._weight != 1.0
+                or feet.p_desired is None or feet.R_desired is None
+                or (reference is None and com.desired is None)):
+            return 0
+        estimator = ctrl.zmp_estimator
+        ctx, info, kin = ctrl._ctx, ctrl.info, ctrl.kin
+        (t_kin, kinematics, estimate, zmp, fl, fr, pos, vel, desired, velocity,
+         copy) = self._inputs(ctrl, t, q, forces, reference, estimator)
         planned = com._planned
         first = planned is None
         if first:
@@ -373,19 +406,8 @@ class FusedPaperTick:
         dt = ctx.dt
         robot = ctrl.robot
         limit = com.max_error
-        if estimate:
-            neg_tol, f_limit = estimator.negative_tolerance, estimator._limit
-            min_load = estimator.min_load
-        else:
-            neg_tol = f_limit = min_load = 0.0
-        if gate is None:
-            scale, gate_out = 1.0, _GATE_OUT
-        else:  # RegulatorGate.update's ramp (it does not read the regulator's output)
-            scale, target, gate_out = gate.scale, gate.target, gate.output
-            if scale != target:
-                step = dt / gate.ramp if gate.ramp > 0 else 1.0
-                scale = min(target, scale + step) if target > scale else max(target,
-                                                                             scale - step)
+        neg_tol, f_limit, min_load, scale, gate_out = self._gate_and_estimate(
+            gate, estimator, estimate, dt)
         packed = self._packed
         if packed[0] is not regulator or packed[1] is not estimator:
             packed = self._pack(ctrl, regulator, estimator)

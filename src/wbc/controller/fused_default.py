@@ -39,17 +39,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from wbc import kernels
-from wbc.controller.fused import _F64, _GATE_OUT, _NO_FORCES, _SHAPE3, _ZERO2, FusedPaperTick, _now
+from wbc.controller.fused import _F64, _ZERO2, FusedPaperTick
 from wbc.controller.fused_default_kernel import (
     _NO_SAG,
     _NO_START,
     default_tick,
     work_size,
 )
-from wbc.controller.references import TIME_ONLY
 from wbc.controller.sag import SagCompensation
 from wbc.controller.zmp_regulation import DelayRobustDamping
-from wbc.sensing.zmp import ZmpEstimator
 from wbc.solver.recursive import RecursiveSolver, StackLevel
 from wbc.tasks.com import ComTask
 from wbc.tasks.frame import FrameTask
@@ -246,51 +244,8 @@ class FusedDefaultTick(FusedPaperTick):
         if self._ready(ctrl, t, regulator, estimator) is None:
             return 0
         ctx, info, kin = ctrl._ctx, ctrl.info, ctrl.kin
-        early = reference is None or type(reference) in TIME_ONLY
-        kin.update_checked(q, reference=not early)
-        t_kin = _now()
-        kinematics = early
-        zmp = None
-        estimate = False
-        fl = fr = _NO_FORCES
-        if forces is not None:
-            if (early and type(forces) is dict and type(estimator) is ZmpEstimator
-                    and estimator.jit):
-                fl, fr = forces.get("left"), forces.get("right")
-                k_l, k_r = estimator._k_l, estimator._k_r
-                estimate = (type(fl) is np.ndarray and fl.dtype is _F64 and fl.shape == (k_l,)
-                            and type(fr) is np.ndarray and fr.dtype is _F64
-                            and fr.shape == (k_r,) and fl.flags.carray and fr.flags.carray)
-            if not estimate:
-                if kinematics:
-                    kin.update_reference()
-                    kinematics = False
-                fl = fr = _NO_FORCES
-                zmp = ctx.zmp = info.zmp = ctrl._measure_zmp(forces)
-        else:
-            ctx.zmp = info.zmp = None
-        copy = False
-        if reference is None:
-            pos = desired = com.desired
-            vel = velocity = com.velocity
-        else:
-            try:
-                pos, vel = reference(t)
-                if not (type(pos) is np.ndarray and type(vel) is np.ndarray
-                        and pos.shape == _SHAPE3 and vel.shape == _SHAPE3
-                        and pos.dtype == _F64 and vel.dtype == _F64):
-                    com.set_target(pos, vel)
-                    pos = desired = com.desired
-                    vel = velocity = com.velocity
-                else:
-                    desired, velocity, copy = np.empty(3), np.empty(3), True
-            except Exception:
-                if kinematics:
-                    kin.update_reference()
-                if estimate:
-                    ctx.zmp = info.zmp = ctrl._measure_zmp(forces)
-                feet.compute(kin, ctx)
-                raise
+        (t_kin, kinematics, estimate, zmp, fl, fr, pos, vel, desired, velocity,
+         copy) = self._inputs(ctrl, t, q, forces, reference, estimator)
         state = com._align
         had_align = state is not None
         duration = com.align_to_support
@@ -311,19 +266,8 @@ class FusedDefaultTick(FusedPaperTick):
         dt = ctx.dt
         robot = ctrl.robot
         limit = com.max_error
-        if estimate:
-            neg_tol, f_limit = estimator.negative_tolerance, estimator._limit
-            min_load = estimator.min_load
-        else:
-            neg_tol = f_limit = min_load = 0.0
-        if gate is None:
-            scale, gate_out = 1.0, _GATE_OUT
-        else:
-            scale, target, gate_out = gate.scale, gate.target, gate.output
-            if scale != target:
-                step = dt / gate.ramp if gate.ramp > 0 else 1.0
-                scale = min(target, scale + step) if target > scale else max(target,
-                                                                             scale - step)
+        neg_tol, f_limit, min_load, scale, gate_out = self._gate_and_estimate(
+            gate, estimator, estimate, dt)
         sag = ctrl.sag_compensation
         packed = self._packed[2]
         if sag is None:
