@@ -147,7 +147,8 @@ class WalkDriver:
         for text in self.clipped:
             print(f"walk: {text}")
         self.plan = plan
-        self.pattern = WalkPattern(plan, self.com_height, ctrl.dt, c0, swing_height=p.swing_height)
+        self.pattern = WalkPattern(plan, self.com_height, ctrl.dt, c0, swing_height=p.swing_height,
+                                   robot=loop.robot, q=kin.q)
         lands = [plan.t_start] + [step.t_land for step in plan.steps[:-1]]
         ds = [step.t_lift - t for step, t in zip(plan.steps, lands, strict=True)]
         self.switch_after = 0.5 * min(ds) if ds else 0.0  # [s] after the stance foot changes

@@ -16,9 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from wbc.exceptions import WalkingError
+from wbc.model.robot import RobotModel
 from wbc.validation import real
 from wbc.walking.footsteps import SIDES, FootstepPlan, other_side
 from wbc.walking.geometry import midpoint, wrap
+from wbc.walking.multibody import multibody_zmp
 from wbc.walking.preview import GRAVITY, PreviewController
 from wbc.walking.swing import swing_trajectory
 from wbc.walking.zmp_plan import zmp_reference
@@ -72,6 +74,9 @@ class WalkPattern:
     at rest, at ``plan.t_start``. ``swing_height`` [m]: the swing feet's top; ``margin`` [m]:
     the ZMP reference's least distance to the support polygon's edge (checked); ``transition``:
     the ZMP's shape in double support (see `zmp_reference`); ``horizon`` [s]: the preview.
+    With ``robot`` and its joints ``q`` at the start, the second stage of Kajita et al. (2003):
+    the multibody ZMP of the planned motion (`multibody_zmp`, kept in ``zmp_multibody``), its
+    error against the reference through the same preview controller, added to the CoM.
 
     The tables are public (read-only by convention): ``t`` (N,), ``zmp``, ``com``, ``com_vel``,
     ``com_acc`` (N, 2), ``support_code`` and ``stance_code`` (N,) (indices into ``SUPPORTS``
@@ -91,6 +96,8 @@ class WalkPattern:
         transition: str = "smooth",
         horizon: float = 1.6,
         g: float = GRAVITY,
+        robot: RobotModel | None = None,
+        q: np.ndarray | None = None,
     ):
         if not isinstance(plan, FootstepPlan):
             raise WalkingError(f"plan must be a FootstepPlan, got {type(plan).__name__}")
@@ -114,6 +121,15 @@ class WalkPattern:
         self.foot_vel = {s: d[:, _FOOT[s] + 3:_FOOT[s] + 6] for s in SIDES}
         self.foot_yaw = {s: d[:, _FOOT[s] + 6] for s in SIDES}
         self.foot_yaw_rate = {s: d[:, _FOOT[s] + 7] for s in SIDES}
+        self.zmp_multibody: np.ndarray | None = None
+        if robot is not None:
+            if q is None:
+                raise WalkingError("the multibody stage needs the robot's joints q at the start")
+            feet = {s: (self.foot_pos[s], self.foot_yaw[s]) for s in SIDES}
+            self.zmp_multibody = multibody_zmp(robot, q, self.t, self.com, feet)
+            for col, part in zip((0, 2, 4), self.preview.com_trajectory(zmp - self.zmp_multibody,
+                                                                         np.zeros(2)), strict=True):
+                d[:, col:col + 2] += part
         self._buf = np.zeros(_WIDTH)
         b = self._buf
         feet = {s: FootSample(b[_FOOT[s]:_FOOT[s] + 3], 0.0, b[_FOOT[s] + 3:_FOOT[s] + 6], 0.0)
