@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from wbc.exceptions import WalkingError
 from wbc.plots.walk import walk_figures
 from wbc.scenarios.kind import ScenarioError, ScenarioKind, param, vector
 from wbc.scenarios.walk_metrics import walk_metrics
@@ -147,8 +148,12 @@ class WalkDriver:
         for text in self.clipped:
             print(f"walk: {text}")
         self.plan = plan
-        self.pattern = WalkPattern(plan, self.com_height, ctrl.dt, c0, swing_height=p.swing_height,
-                                   robot=loop.robot, q=kin.q)
+        try:
+            self.pattern = WalkPattern(plan, self.com_height, ctrl.dt, c0,
+                                       swing_height=p.swing_height, robot=loop.robot, q=kin.q)
+        except WalkingError as exc:  # the cart-table plan alone
+            print(f"walk: no multibody correction of the CoM plan: {exc}")
+            self.pattern = WalkPattern(plan, self.com_height, ctrl.dt, c0, swing_height=p.swing_height)
         lands = [plan.t_start] + [step.t_land for step in plan.steps[:-1]]
         ds = [step.t_lift - t for step, t in zip(plan.steps, lands, strict=True)]
         self.switch_after = 0.5 * min(ds) if ds else 0.0  # [s] after the stance foot changes

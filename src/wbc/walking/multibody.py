@@ -2,8 +2,9 @@
 
 The cart-table plan ignores the legs' and the trunk's own dynamics: a swinging leg moves the
 ZMP of the real robot away from the cart-table's. `multibody_zmp` runs the whole-body inverse
-kinematics along the plan (both soles on their planned poses, the CoM on its plan at the
-initial height, the base turned with the walk's heading, the other joints held), on a coarse
+kinematics along the plan (both soles on their planned poses, the CoM on its plan, the base
+turned with the walk's heading, the CoM at the initial height as far as the legs reach, the
+other joints held), on a coarse
 grid, differentiates the configurations and computes the ZMP of the contact wrench the motion
 needs from Pinocchio's centroidal dynamics (``dh_G / dt``). `WalkPattern` then passes its error
 against the reference through the same preview controller and adds the resulting CoM
@@ -24,8 +25,15 @@ __all__ = ["multibody_zmp"]
 
 #: [s] the inverse kinematics' grid (interpolated onto the plan's): the legs move at a few Hz
 IK_PERIOD = 0.01
-#: Newton iterations per grid point (each starts from the last point's solution)
-IK_ITERATIONS = 3
+#: [rad] the leg joints stay this far inside their limits (a knee this much bent at least)
+LIMIT_MARGIN = 0.02
+#: damping of the second level's least squares: bounded steps where the legs do not reach
+IK_DAMPING = 1e-2
+#: [m, rad] the soles' and the CoM's largest miss that the ZMP is still computed from (an ankle
+#: roll at its limit in a wide sideways step misses by a few mrad)
+IK_TOLERANCE = 0.01
+#: Newton iterations per grid point at most (each starts from the last point's solution)
+IK_ITERATIONS = 20
 
 
 def _rz(yaw: float) -> np.ndarray:
@@ -65,6 +73,10 @@ def multibody_zmp(robot: RobotModel, q: np.ndarray, t: np.ndarray, com: np.ndarr
     R_base = _rz(-heading0) @ base.rotation
     c_z = float(pin.centerOfMass(model, data, x)[2])
     cols = list(range(6)) + _chain_columns(model, frames["left"]) + _chain_columns(model, frames["right"])
+    legs = np.array([model.joints[j].idx_q for j in range(model.njoints)
+                     if model.joints[j].idx_v in cols[6:]])
+    low = robot.lower[legs - 7] + LIMIT_MARGIN
+    high = robot.upper[legs - 7] - LIMIT_MARGIN
     dt = float(t[1] - t[0]) if t.shape[0] > 1 else IK_PERIOD
     step = max(1, round(IK_PERIOD / dt))
     grid = np.unique(np.append(np.arange(0, t.shape[0], step), t.shape[0] - 1))
@@ -79,7 +91,7 @@ def multibody_zmp(robot: RobotModel, q: np.ndarray, t: np.ndarray, com: np.ndarr
         heading = 0.5 * (float(feet["left"][1][i]) + float(feet["right"][1][i]))
         R_goal = _rz(heading) @ R_base
         c_goal = np.array([com[i, 0], com[i, 1], c_z])
-        for _ in range(IK_ITERATIONS):
+        for it in range(IK_ITERATIONS):
             pin.computeJointJacobians(model, data, x)
             pin.updateFramePlacements(model, data)
             for row, side in ((0, "left"), (6, "right")):
@@ -89,14 +101,32 @@ def multibody_zmp(robot: RobotModel, q: np.ndarray, t: np.ndarray, com: np.ndarr
             e[12:15] = c_goal - pin.centerOfMass(model, data, x, False)
             J[12:15] = pin.jacobianCenterOfMass(model, data, x, False)
             e[15:18] = pin.log3(data.oMi[1].rotation.T @ R_goal)
-            dx[cols] = np.linalg.lstsq(J[:, cols], e, rcond=None)[0]
+            second = it < IK_ITERATIONS // 2  # then the first level alone
+            if np.max(np.abs(e[:14])) < 1e-7 and (np.max(np.abs(e[14:])) < 1e-7 or not second):
+                break
+            dx[cols] = _two_levels(J[:, cols], e, second)
             x = pin.integrate(model, x, dx)
-        if not np.max(np.abs(e)) < 1e-3:
+            x[legs] = np.clip(x[legs], low, high)
+        if not np.max(np.abs(e[:14])) < IK_TOLERANCE:
             raise WalkingError(f"the plan's whole-body motion is out of the legs' reach at "
                                f"t = {t[i]:.3f} s (inverse-kinematics error {np.max(np.abs(e)):.2g})")
         configs[k] = x
     zmp = _centroidal_zmp(model, data, configs, t[grid], robot.total_mass)
     return np.stack([np.interp(t, t[grid], zmp[:, a]) for a in range(2)], axis=1)
+
+
+def _two_levels(J: np.ndarray, e: np.ndarray, second: bool) -> np.ndarray:
+    """The step that meets the soles and the CoM's horizontal position (the first 14 rows) and,
+    with ``second``, in the motion they leave, the base's orientation and the CoM's height (the
+    last 4, damped: as far as the legs reach), the priorities of the controller's stack."""
+    J1, J2 = J[:14], J[14:]
+    J1_pinv = np.linalg.pinv(J1, rcond=1e-8)
+    step = J1_pinv @ e[:14]
+    if not second:
+        return step
+    J2n = J2 @ (np.eye(J.shape[1]) - J1_pinv @ J1)
+    rest = e[14:] - J2 @ step
+    return step + J2n.T @ np.linalg.solve(J2n @ J2n.T + IK_DAMPING**2 * np.eye(4), rest)
 
 
 def _centroidal_zmp(model: pin.Model, data: pin.Data, configs: np.ndarray, t: np.ndarray,
