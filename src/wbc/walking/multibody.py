@@ -2,13 +2,13 @@
 
 The cart-table plan ignores the legs' and the trunk's own dynamics: a swinging leg moves the
 ZMP of the real robot away from the cart-table's. `multibody_zmp` runs the whole-body inverse
-kinematics along the plan (both soles on their planned poses, the CoM on its plan, the base
-turned with the walk's heading, the CoM at the initial height as far as the legs reach, the
-other joints held), on a coarse
-grid, differentiates the configurations and computes the ZMP of the contact wrench the motion
-needs from Pinocchio's centroidal dynamics (``dh_G / dt``). `WalkPattern` then passes its error
-against the reference through the same preview controller and adds the resulting CoM
-correction to the plan (Kajita 2003, section 3.3).
+kinematics along the plan on a coarse grid (first level: both soles on their planned poses and
+the CoM's horizontal position on its plan; second, damped, in what is left: the base turned
+with the walk's heading and the CoM at the initial height; the other joints held, the legs'
+inside their limits), differentiates the configurations and computes the ZMP of the contact
+wrench the motion needs from Pinocchio's centroidal dynamics (``dh_G / dt``). `WalkPattern`
+then passes its error against the reference through the same preview controller and adds the
+resulting CoM correction to the plan (Kajita 2003, section 3.3).
 """
 
 from __future__ import annotations
