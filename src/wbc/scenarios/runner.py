@@ -13,6 +13,7 @@ import numpy as np
 from wbc import kernels
 from wbc.controller.safety import SafetySupervisor
 from wbc.scenarios import metrics
+from wbc.scenarios.compiled import PAIRWISE_FROM, positive_sum
 from wbc.scenarios.log import RunLog
 from wbc.scenarios.loop import build_loop
 from wbc.scenarios.progress import Progress, announce_compile
@@ -23,6 +24,7 @@ from wbc.scenarios.scenario import Scenario
 #: (``zmp_recovery_weighted_s``; ``zmp_recovery_time_s`` judges each foot, `metrics`)
 ZMP_RECOVERY_BAND = 0.01
 _PROGRESS_EVERY = 50  # ticks between progress-line updates
+_F8 = np.dtype(np.float64)
 
 
 def _columns(joints: tuple[str, ...]) -> list[str]:
@@ -179,8 +181,8 @@ def run_scenario(
             forces, dropped = state.forces, forces_check.dropped
             row[c_push : c_push_end] = (
                 push[0], push[1], sim.torso_height(), sim.torso_tilt(), tick_us[k],
-                float(info.saturated), 1000.0 * supervisor.elapsed, _load(forces.get("left")),
-                _load(forces.get("right")), float(dropped["left"]), float(dropped["right"]),
+                float(info.saturated), 1000.0 * supervisor.elapsed, _load(forces.get("left"), compiled),
+                _load(forces.get("right"), compiled), float(dropped["left"]), float(dropped["right"]),
                 gate.scale if gate is not None else math.nan, len(faults_active), fall.tilt,
                 fall.com_outside, float(supervisor.safe_state is not None),
                 float(supervisor.last_tick_s > supervisor.watchdog.budget))
@@ -285,9 +287,14 @@ def _plant_summary(sc: Scenario, profile: Any, sim: Any) -> dict[str, Any]:
     return out
 
 
-def _load(f: Any) -> float:
+def _load(f: Any, jit: bool = False) -> float:
+    """A foot's load in the log row: its readings' positive part summed (NaN: no reading);
+    jit: in one compiled call where it is NumPy's sum bit for bit."""
     if f is None:
         return float("nan")
+    if jit and type(f) is np.ndarray and f.dtype == _F8 and f.ndim == 1 and (
+            f.shape[0] < PAIRWISE_FROM):
+        return positive_sum(f)
     return float(np.maximum(f, 0.0).sum())  # what np.clip(f, 0, None) gives, sooner
 
 

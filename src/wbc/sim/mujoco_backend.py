@@ -287,17 +287,19 @@ class MujocoRobot:
         flat = self._flat
         self._pad_forces(self._truth)  # kept: `foot_loads` of this step reuses it
         self._truth_fresh = True
-        np.copyto(flat, self._truth)
         noise = self._noise
         if noise is not None:
             # one draw, encoders then pads: the same stream as one draw per vector and per foot
             self._rng.standard_normal(out=noise)
-            noise *= self._noise_scale
-        if self._plant_kernel:  # the plant's sensor errors in one compiled call
-            sensor_errors(flat, self._lag_y, self._lag_started, self._lag_a, self._bias,
-                          self._noise_or_empty, self._noise_q, q, self._quantum)
+        if self._plant_kernel:  # the copy, the noise's scale, the sensor errors in one call
+            sensor_errors(self._truth, flat, self._lag_y, self._lag_started, self._lag_a,
+                          self._bias, self._noise_or_empty, self._noise_scale, self._noise_q, q,
+                          self._quantum)
             self._lag_started = True
         else:
+            np.copyto(flat, self._truth)
+            if noise is not None:
+                noise *= self._noise_scale
             self._sensor_errors(flat, q, noise)
         if self._qvel_view is not None:
             np.copyto(self._dq, self._qvel_view)

@@ -228,14 +228,17 @@ def perturb_bodies(spec: Any, error: float, seed: int) -> list[dict[str, Any]]:
 
 
 @_njit
-def sensor_errors(flat, y, started, a, bias, noise, k, q, step):  # pragma: no cover - compiled
-    """In place, compiled: the forces ``flat`` through the lag (state ``y``, gain ``a``; the
-    first call, ``started`` False, settles it), plus ``bias`` and ``noise[k:]``; the encoders
-    ``q`` plus ``noise[:k]``, rounded to whole ``step`` (0: none). The same operations in the
-    same order as ``MujocoRobot``'s NumPy path, so the same readings bit for bit."""
+def sensor_errors(truth, flat, y, started, a, bias, noise, scale, k, q, step):  # pragma: no cover - compiled
+    """In place, compiled: ``noise *= scale``; the forces ``flat = truth`` through the lag
+    (state ``y``, gain ``a``; the first call, ``started`` False, settles it), plus ``bias`` and
+    ``noise[k:]``; the encoders ``q`` plus ``noise[:k]``, rounded to whole ``step`` (0: none).
+    The same operations in the same order as ``MujocoRobot``'s NumPy path, so the same
+    readings bit for bit."""
     n_noise = noise.shape[0]
+    for i in range(n_noise):
+        noise[i] *= scale[i]
     for i in range(flat.shape[0]):
-        f = flat[i]
+        f = truth[i]
         if a < 1.0:
             if started:
                 y[i] += a * (f - y[i])
