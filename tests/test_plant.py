@@ -383,3 +383,25 @@ def test_compiled_sensor_errors_match_the_numpy_path_bit_for_bit(robot):
         a, b = fast.read(), ref.read()
         np.testing.assert_array_equal(a.q, b.q)
         np.testing.assert_array_equal(_flat(a.forces), _flat(b.forces))
+
+
+@pytest.mark.parametrize("delay", [1, 3])
+def test_compiled_delayed_command_matches_the_numpy_path_bit_for_bit(robot, delay):
+    kw = {"plant": PlantProfile(command_delay=delay)}
+    fast, ref = MujocoRobot(robot, jit=True, **kw), MujocoRobot(robot, jit=False, **kw)
+    q = fast.posture()
+    knee = robot.joint_index(KNEE)
+    for k in range(30):
+        cmd = q + 0.01 * math.sin(0.3 * k)
+        if k % 7 == 3:
+            cmd[knee] = 100.0  # clipped
+        for sim in (fast, ref):
+            sim.command(cmd)
+            np.testing.assert_array_equal(sim._pending, fast._pending)
+            sim.step()
+        np.testing.assert_array_equal(fast.q_ref, ref.q_ref)
+        np.testing.assert_array_equal(fast._fifo, ref._fifo)
+        assert fast.clipped_commands == ref.clipped_commands
+        np.testing.assert_array_equal(fast.clipped_per_joint, ref.clipped_per_joint)
+        np.testing.assert_array_equal(fast.read().q, ref.read().q)
+    assert fast.clipped_commands >= 4  # the knee at 100 rad, at least

@@ -44,23 +44,13 @@ from wbc import kernels
 from wbc.exceptions import ModelError
 from wbc.interface import RobotState
 from wbc.model.robot import RobotModel
-from wbc.sim.plant import PlantProfile, force_bias, lag_gain, perturb_bodies, sensor_errors
+from wbc.sim.plant import PlantProfile, delay_command, force_bias, lag_gain, perturb_bodies, sensor_errors
 from wbc.sim.scene import Push, SimulationError, build_scene, scene_index
 from wbc.sim.video import VideoRecorder, check_display, check_video_path, launch_viewer
 from wbc.validation import real
 
-__all__ = [
-    "FALL_HEIGHT_RATIO",
-    "FALL_TILT",
-    "MujocoRobot",
-    "Push",
-    "SimulationError",
-    "VideoRecorder",
-    "build_scene",
-    "check_display",
-    "check_video_path",
-    "launch_viewer",
-]
+__all__ = ["FALL_HEIGHT_RATIO", "FALL_TILT", "MujocoRobot", "Push", "SimulationError", "VideoRecorder",
+           "build_scene", "check_display", "check_video_path", "launch_viewer"]
 
 FALL_HEIGHT_RATIO = 0.6
 """`MujocoRobot.fell`: fallen when the torso CoM is below this fraction of its initial height."""
@@ -364,30 +354,32 @@ class MujocoRobot:
 
     def _command_delayed(self, q_ref: ArrayLike) -> None:
         """`command` through the FIFO of the command delay: clip into ``_pending``, then send
-        the oldest queued reference to the servos once the FIFO is full."""
-        pending = self._pending
+        the oldest queued reference to the servos once the FIFO is full (compiled: one call)."""
+        pending, send = self._pending, self._fifo_filled == self._delay
         out = -1
         if (self._jit and type(q_ref) is np.ndarray and q_ref.dtype == np.float64
-                and q_ref.shape == pending.shape):
-            out = kernels.command_clip(q_ref, self._ctrl_lo, self._ctrl_hi, _CLIP_TOL, pending,
-                                       self._identity, self._clipped_per_joint)
-        if out < 0:
+                and q_ref.shape == pending.shape and self._ctrl_view is not None):
+            out = delay_command(q_ref, self._ctrl_lo, self._ctrl_hi, _CLIP_TOL, pending,
+                                self._identity, self._clipped_per_joint, self._fifo,
+                                self._fifo_head, send, self._ctrl_view)
+        queued = out >= 0
+        if not queued:
             q = self.robot.check_q(q_ref, "q_ref")
             out_mask = (q < self._ctrl_lo - _CLIP_TOL) | (q > self._ctrl_hi + _CLIP_TOL)
             out = int(np.count_nonzero(out_mask))
             self._clipped_per_joint += out_mask
             np.clip(q, self._ctrl_lo, self._ctrl_hi, out=pending)
+            slot = self._fifo[self._fifo_head]
+            if send:  # the oldest reference reaches the servos now
+                if self._ctrl_view is not None:
+                    np.copyto(self._ctrl_view, slot)
+                else:
+                    self.data.ctrl[self._act] = slot
+            np.copyto(slot, pending)
         if out:
             self._clipped_commands += 1
-        slot = self._fifo[self._fifo_head]
-        if self._fifo_filled == self._delay:  # the oldest reference reaches the servos now
-            if self._ctrl_view is not None:
-                np.copyto(self._ctrl_view, slot)
-            else:
-                self.data.ctrl[self._act] = slot
-        else:
+        if not send:
             self._fifo_filled += 1
-        np.copyto(slot, pending)
         self._fifo_head = (self._fifo_head + 1) % self._delay
 
     def step(self) -> None:

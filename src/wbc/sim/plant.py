@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from wbc.exceptions import WbcError
-from wbc.kernels import _njit
+from wbc.kernels import _njit, command_clip
 from wbc.validation import real
 
 __all__ = [
@@ -46,6 +46,7 @@ __all__ = [
     "PLANT_NAMES",
     "PlantError",
     "PlantProfile",
+    "delay_command",
     "lag_gain",
     "perturb_bodies",
     "sensor_errors",
@@ -256,3 +257,20 @@ def sensor_errors(truth, flat, y, started, a, bias, noise, scale, k, q, step):  
         if step > 0.0:
             v = np.rint(v / step) * step
         q[j] = v
+
+
+@_njit
+def delay_command(q, lo, hi, tol, pending, act, clipped, fifo, head, send, ctrl):  # pragma: no cover
+    """``MujocoRobot``'s delayed command in one call: `wbc.kernels.command_clip` of ``q`` into
+    ``pending``; then, if ``send``, the oldest queued reference ``fifo[head]`` to the servos
+    ``ctrl``, and ``pending`` queued in its slot. Returns the clip's count of joints beyond
+    the range, or −1 with nothing written or queued (``q`` not finite)."""
+    out = command_clip(q, lo, hi, tol, pending, act, clipped)
+    if out < 0:
+        return out
+    if send:
+        for i in range(ctrl.shape[0]):
+            ctrl[i] = fifo[head, i]
+    for i in range(pending.shape[0]):
+        fifo[head, i] = pending[i]
+    return out
