@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from wbc import kernels
-from wbc.scenarios.compiled import PAIRWISE_FROM, positive_sum
-from wbc.scenarios.runner import _load
+from wbc.scenarios import runner
+from wbc.scenarios.compiled import PAIRWISE_FROM, REC_COLUMNS, norm_mode, positive_sum, record_tick
+from wbc.scenarios.runner import _load, run_scenario
+from wbc.scenarios.scenario import Scenario
 
 pytestmark = pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba not installed")
 
@@ -39,3 +41,68 @@ def test_load_takes_the_reference_where_the_kernel_differs() -> None:
     assert math.isnan(_load(None, jit=True))
     f4 = np.array([1.5, -0.5, 2.25, 0.125])
     assert _load(f4, jit=True) == _load(f4) == 3.875
+
+
+def _reference_record(row, t, tick, ctrl, q_ref, cmd, tol, com_e, feet_e, zmp):
+    """The runner's NumPy path of one tick's record (what `record_tick` must equal)."""
+    lower, upper, max_step, q_prev = cmd
+    finite = bool(np.all(np.isfinite(q_ref)))
+    bad = bool(np.any(q_ref < lower - tol) or np.any(q_ref > upper + tol)
+               or np.any(np.abs(q_ref - q_prev) > max_step + tol))
+    q_prev[:] = q_ref
+    row[0], row[1], row[2] = t, tick, ctrl
+    row[3] = ce = math.sqrt(com_e.dot(com_e))
+    row[4] = fp = math.sqrt(feet_e[:3].dot(feet_e[:3]))
+    row[5] = fo = math.sqrt(feet_e[3:].dot(feet_e[3:]))
+    if zmp is not None:
+        ze, zl, zr, valid, lv, rv = zmp
+        zl = zl if lv else (math.nan, math.nan)
+        zr = zr if rv else (math.nan, math.nan)
+        row[6], row[7], row[8] = ze[0], ze[1], float(valid)
+        row[9], row[10], row[11], row[12] = zl[0], zl[1], zr[0], zr[1]
+    return finite, bad, ce, fp, fo
+
+
+def test_record_tick_matches_the_numpy_path_bit_for_bit() -> None:
+    fused = norm_mode()
+    assert fused is not None  # this machine's BLAS: one of the two summations
+    rng = np.random.default_rng(3)
+    n = 6
+    lower, upper = -np.ones(n), np.ones(n)
+    step = np.full(n, 0.01)
+    cmd_a = np.vstack([lower, upper, step, np.zeros(n)])
+    cmd_b = cmd_a.copy()
+    rec_a = np.full((200, len(REC_COLUMNS)), np.nan)
+    rec_b = rec_a.copy()
+    nan2 = np.full(2, np.nan)
+    for k in range(200):
+        scale = 10.0 ** rng.integers(-6, 3)
+        q = cmd_a[3] + rng.standard_normal(n) * 0.006
+        if k % 17 == 5:
+            q[2] = math.nan
+        if k % 13 == 7:
+            q[1] = 1.5
+        com_e, feet_e = rng.standard_normal(3) * scale, rng.standard_normal(6) * scale
+        flags = rng.integers(0, 2, 3).astype(bool)
+        zmp = None if k % 11 == 0 else (rng.standard_normal(3), rng.standard_normal(2),
+                                        rng.standard_normal(2), *flags)
+        ref = _reference_record(rec_b[k], 0.001 * k, 3.5, 2.5, q, cmd_b, 1e-12, com_e, feet_e, zmp)
+        z = (True, *zmp) if zmp is not None else (False, nan2, nan2, nan2, False, False, False)
+        out = record_tick(rec_a, k, 0.001 * k, 3.5, 2.5, q, cmd_a, 1e-12, com_e, feet_e, *z, fused)
+        assert out == ref
+        np.testing.assert_array_equal(cmd_a, cmd_b)
+    np.testing.assert_array_equal(rec_a, rec_b)
+
+
+def test_the_compiled_record_gives_the_run_of_the_numpy_record(monkeypatch) -> None:
+    sc = Scenario("stand", duration=0.6, faults=[])
+    fast, slow = {}, {}
+    a = run_scenario(sc, None, progress=False, figures=False, series=fast)
+    monkeypatch.setattr(runner, "norm_mode", lambda: None)
+    b = run_scenario(sc, None, progress=False, figures=False, series=slow)
+    keep = [i for i, c in enumerate(fast["log"].columns) if c not in ("tick_us", "overrun")]
+    np.testing.assert_array_equal(fast["log"].data[:, keep], slow["log"].data[:, keep])
+    np.testing.assert_array_equal(fast["zmp_err"], slow["zmp_err"])
+    for key in ("com_err_rms_m", "feet_pos_err_max_m", "zmp_err_rms_m", "nan_commands",
+                "limit_violations", "oscillating", "zmp_std_last_s_m", "lift_off"):
+        assert a[key] == b[key]

@@ -1,15 +1,50 @@
 """Compiled per-tick arithmetic of `wbc.scenarios.runner` (numba, `wbc.kernels`), each bit for
-bit its NumPy reference: `positive_sum` a foot's load in the log row."""
+bit its NumPy reference: `record_tick` the run's per-tick record (the command check, the error
+norms, each foot's ZMP), `positive_sum` a foot's load in the log row.
+
+The norms are ``sqrt(e.dot(e))`` (what ``np.linalg.norm`` computes): NumPy's ``dot`` goes
+through BLAS, whose short vectors are summed left to right with or without fused
+multiply-adds depending on the kernel the BLAS picked for the CPU; `norm_mode` finds which by
+comparing with NumPy once, and the runner takes the compiled record only when one matches.
+"""
 
 from __future__ import annotations
 
-from wbc.kernels import njit
+import math
+from functools import cache
 
-__all__ = ["PAIRWISE_FROM", "positive_sum"]
+import numpy as np
+
+from wbc.kernels import HAVE_NUMBA, command_check, njit
+
+__all__ = ["PAIRWISE_FROM", "REC_COLUMNS", "norm_mode", "positive_sum", "record_tick"]
 
 #: NumPy sums this many elements or more pairwise (eight accumulators), fewer left to right:
 #: `positive_sum` is its equal only below
 PAIRWISE_FROM = 8
+
+#: the columns of the run's per-tick record (`record_tick`): time [s], the tick and the
+#: controller [µs], the CoM error, the feet position and orientation errors, the weighted ZMP
+#: error (x, y) and whether it was valid, each foot's ZMP in its sole frame (NaN: not valid)
+REC_COLUMNS = ("time", "tick_us", "ctrl_us", "com_err", "feet_pos", "feet_ori", "zmp_ex", "zmp_ey",
+               "zmp_valid", "zmp_left_x", "zmp_left_y", "zmp_right_x", "zmp_right_y")
+
+if HAVE_NUMBA:
+    from numba import types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def _fma(typingctx, a, b, c):
+        """``a · b + c`` rounded once (LLVM's fma)."""
+        sig = types.float64(types.float64, types.float64, types.float64)
+
+        def codegen(context, builder, signature, args):
+            return builder.fma(*args)
+
+        return sig, codegen
+else:  # pragma: no cover - without numba nothing compiled runs
+    def _fma(a: float, b: float, c: float) -> float:
+        return a * b + c
 
 
 @njit
@@ -21,3 +56,55 @@ def positive_sum(f):
         v = f[i]
         s += 0.0 if v < 0.0 else v
     return s
+
+
+@njit
+def _norm(x, i0, i1, fused):
+    """``sqrt(x[i0:i1].dot(x[i0:i1]))`` summed left to right, with fused multiply-adds or not."""
+    s = 0.0
+    for i in range(i0, i1):
+        v = x[i]
+        s = _fma(v, v, s) if fused else s + v * v
+    return math.sqrt(s)
+
+
+@njit
+def record_tick(rec, k, t, tick_us, ctrl_us, q_ref, cmd, tol, com_e, feet_e, has_zmp, ze, zl, zr,
+                valid, left_valid, right_valid, fused):
+    """Row ``k`` of the run's record ``rec`` (`REC_COLUMNS`) and the command check
+    (`wbc.kernels.command_check` with ``cmd``'s rows: lower, upper, max step, the previous
+    command, which becomes ``q_ref``). ``has_zmp`` False: no ZMP measurement (its columns stay
+    as they are). Returns ``(finite, bad, com_err, feet_pos_err, feet_ori_err)``."""
+    finite, bad = command_check(q_ref, cmd[3], cmd[0], cmd[1], cmd[2], tol)
+    r = rec[k]
+    r[0] = t
+    r[1] = tick_us
+    r[2] = ctrl_us
+    ce = _norm(com_e, 0, com_e.shape[0], fused)
+    fp = _norm(feet_e, 0, 3, fused)
+    fo = _norm(feet_e, 3, 6, fused)
+    r[3] = ce
+    r[4] = fp
+    r[5] = fo
+    if has_zmp:
+        r[6] = ze[0]
+        r[7] = ze[1]
+        r[8] = 1.0 if valid else 0.0
+        r[9] = zl[0] if left_valid else math.nan
+        r[10] = zl[1] if left_valid else math.nan
+        r[11] = zr[0] if right_valid else math.nan
+        r[12] = zr[1] if right_valid else math.nan
+    return finite, bad, ce, fp, fo
+
+
+@cache
+def norm_mode() -> bool | None:
+    """Whether NumPy's ``dot`` of 3-vectors sums with fused multiply-adds (True) or without
+    (False), compared on random vectors; None when neither matches (the runner's record then
+    stays on its NumPy path)."""
+    x = np.random.default_rng(11).standard_normal((256, 6)) * np.array([1e-3, 1.0, 1e3, 1, 1, 1])
+    for fused in (True, False):
+        if all(_norm(v, 0, 3, fused) == math.sqrt(v[:3].dot(v[:3]))
+               and _norm(v, 3, 6, fused) == math.sqrt(v[3:].dot(v[3:])) for v in x):
+            return fused
+    return None

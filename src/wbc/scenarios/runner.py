@@ -13,7 +13,7 @@ import numpy as np
 from wbc import kernels
 from wbc.controller.safety import SafetySupervisor
 from wbc.scenarios import metrics
-from wbc.scenarios.compiled import PAIRWISE_FROM, positive_sum
+from wbc.scenarios.compiled import PAIRWISE_FROM, REC_COLUMNS, norm_mode, positive_sum, record_tick
 from wbc.scenarios.log import RunLog
 from wbc.scenarios.loop import build_loop
 from wbc.scenarios.progress import Progress, announce_compile
@@ -25,6 +25,8 @@ from wbc.scenarios.scenario import Scenario
 ZMP_RECOVERY_BAND = 0.01
 _PROGRESS_EVERY = 50  # ticks between progress-line updates
 _F8 = np.dtype(np.float64)
+_REC = {c: i for i, c in enumerate(REC_COLUMNS)}
+_NAN2 = np.full(2, np.nan)  # `record_tick`'s ZMP arguments when there is no measurement
 
 
 def _columns(joints: tuple[str, ...]) -> list[str]:
@@ -81,14 +83,8 @@ def run_scenario(
     n = robot.n
     lower, upper = robot.lower, robot.upper
     max_step = robot.velocity_limit * dt
-    times = np.zeros(ticks)
-    tick_us = np.zeros(ticks)
-    ctrl_us = np.zeros(ticks)
-    zmp_err = np.zeros(ticks)
-    com_err = np.zeros(ticks)
-    feet_pos = np.zeros(ticks)
-    feet_ori = np.zeros(ticks)
-    zmp_feet = np.full((ticks, 4), np.nan)  # each foot's ZMP in its sole frame [m], NaN: not valid
+    rec = np.full((ticks, len(REC_COLUMNS)), np.nan)  # the per-tick record (`REC_COLUMNS`)
+    rec[:, _REC["zmp_valid"]] = 0.0
     n_left, n_right = (len(f) for f in sim.true_forces().values())  # pads: left's, then right's
     pads = np.zeros((ticks, n_left + n_right))  # the true load of each pad [N]
     nan_commands = 0
@@ -114,6 +110,10 @@ def run_scenario(
     c_push_end = c_overrun + 1
     com_e, feet_e = com_task.error, feet_task.error  # the tasks' own buffers, updated in place
     feet_p, feet_o = feet_e[:3], feet_e[3:]
+    # the record, the norms and the command check in one compiled call per tick
+    fused = compiled and com_e.shape == (3,) and feet_e.shape == (6,) and norm_mode() is not None
+    fma = bool(norm_mode()) if fused else False
+    cmd = np.vstack([lower, upper, max_step, q_prev])  # `record_tick`'s command-check rows
     nan2 = (math.nan, math.nan)
     faults_active = supervisor.faults.active
     perf_ns = time.perf_counter_ns
@@ -132,16 +132,38 @@ def run_scenario(
             hook(t)
         c0 = perf_ns()
         q_ref = supervisor.step(state, t, sim.q_ref if checks else None)
-        tick_us[k] = (perf_ns() - c0) * 1e-3
-        ctrl_us[k] = supervisor.last_controller_s * 1e6
-        times[k] = t
-        if compiled:  # the same checks, and q_prev[:] = q_ref, in one compiled call
-            finite, bad = kernels.command_check(q_ref, q_prev, lower, upper, max_step, check_tol)
+        tick = (perf_ns() - c0) * 1e-3
+        zmp = ctrl.info.zmp
+        if fused:
+            if zmp is None:
+                finite, bad, ce, fp, fo = record_tick(
+                    rec, k, t, tick, supervisor.last_controller_s * 1e6, q_ref, cmd, check_tol, com_e,
+                    feet_e, False, _NAN2, _NAN2, _NAN2, False, False, False, fma)
+            else:
+                finite, bad, ce, fp, fo = record_tick(
+                    rec, k, t, tick, supervisor.last_controller_s * 1e6, q_ref, cmd, check_tol, com_e,
+                    feet_e, True, zmp.error, zmp.zmp_left, zmp.zmp_right, zmp.valid, zmp.left_valid,
+                    zmp.right_valid, fma)
         else:
-            finite = bool(np.all(np.isfinite(q_ref)))
-            bad = bool(np.any(q_ref < lower - check_tol) or np.any(q_ref > upper + check_tol)
-                       or np.any(np.abs(q_ref - q_prev) > max_step + check_tol))
-            q_prev[:] = q_ref
+            r = rec[k]
+            r[0], r[1], r[2] = t, tick, supervisor.last_controller_s * 1e6
+            q_prev = cmd[3]
+            if compiled:  # the same checks, and q_prev[:] = q_ref, in one compiled call
+                finite, bad = kernels.command_check(q_ref, q_prev, lower, upper, max_step, check_tol)
+            else:
+                finite = bool(np.all(np.isfinite(q_ref)))
+                bad = bool(np.any(q_ref < lower - check_tol) or np.any(q_ref > upper + check_tol)
+                           or np.any(np.abs(q_ref - q_prev) > max_step + check_tol))
+                q_prev[:] = q_ref
+            r[3] = ce = sqrt(com_e.dot(com_e))  # what np.linalg.norm computes, bit for bit
+            r[4] = fp = sqrt(feet_p.dot(feet_p))
+            r[5] = fo = sqrt(feet_o.dot(feet_o))
+            if zmp is not None:
+                ze = zmp.error
+                zl = zmp.zmp_left if zmp.left_valid else nan2
+                zr = zmp.zmp_right if zmp.right_valid else nan2
+                r[6], r[7], r[8] = ze[0], ze[1], float(zmp.valid)
+                r[9], r[10], r[11], r[12] = zl[0], zl[1], zr[0], zr[1]
         if not finite:
             nan_commands += 1
         if bad:
@@ -151,19 +173,6 @@ def run_scenario(
         if recorder is not None:
             recorder.capture()
         info = ctrl.info
-        zmp = info.zmp
-        com_err[k] = ce = sqrt(com_e.dot(com_e))  # what np.linalg.norm computes, bit for bit
-        feet_pos[k] = fp = sqrt(feet_p.dot(feet_p))
-        feet_ori[k] = fo = sqrt(feet_o.dot(feet_o))
-        if zmp is not None:
-            ze = zmp.error
-            zmp_err[k] = hypot(ze[0], ze[1]) if zmp.valid else math.nan
-            zl = zmp.zmp_left if zmp.left_valid else nan2
-            zr = zmp.zmp_right if zmp.right_valid else nan2
-            zf = zmp_feet[k]  # NaN where not valid
-            zf[0], zf[1], zf[2], zf[3] = zl[0], zl[1], zr[0], zr[1]
-        else:
-            zmp_err[k] = math.nan
         sim.pad_loads(pads[k])
         if k % log_every == 0:
             row = log.row()
@@ -175,12 +184,13 @@ def run_scenario(
             inj = com_task.injection
             row[c_com_err : c_feet_ori + 1] = (ce, inj[0], inj[1], fp, fo)
             if zmp is not None:
-                row[c_zl : c_zvalid + 1] = (zl[0], zl[1], zr[0], zr[1], zmp.w_left, zmp.w_right,
-                                            zmp.alpha, ze[0], ze[1], float(zmp.valid))
+                r = rec[k]
+                row[c_zl : c_zvalid + 1] = (r[9], r[10], r[11], r[12], zmp.w_left, zmp.w_right,
+                                            zmp.alpha, r[6], r[7], float(zmp.valid))
             push = sim.pushing()
             forces, dropped = state.forces, forces_check.dropped
             row[c_push : c_push_end] = (
-                push[0], push[1], sim.torso_height(), sim.torso_tilt(), tick_us[k],
+                push[0], push[1], sim.torso_height(), sim.torso_tilt(), tick,
                 float(info.saturated), 1000.0 * supervisor.elapsed, _load(forces.get("left"), compiled),
                 _load(forces.get("right"), compiled), float(dropped["left"]), float(dropped["right"]),
                 gate.scale if gate is not None else math.nan, len(faults_active), fall.tilt,
@@ -208,22 +218,28 @@ def run_scenario(
         bar.update(min(round((t + dt) / dt), ticks))
     bar.close()
     wall = time.perf_counter() - wall0
+    rec = rec[:done]
+    times, tick_us, ctrl_us, com_err, feet_pos, feet_ori = (
+        np.ascontiguousarray(rec[:, i]) for i in range(6))
+    zmp_feet = np.ascontiguousarray(rec[:, _REC["zmp_left_x"]:])
+    # the weighted ZMP error's norm (NaN: not valid), as math.hypot gives it
+    zmp_err = np.array([hypot(x, y) if v else math.nan for x, y, v in rec[:, 6:9].tolist()])
     # each foot's true load [N]: the sum of its pads, as `MujocoRobot.foot_loads` sums them
     loads = np.stack([pads[:, :n_left].sum(axis=1), pads[:, n_left:].sum(axis=1)], axis=1)
     if recorder is not None:
         recorder.close()
     summary = _summary(
-        scenario, done, dt, wall, warmup_s, times[:done], tick_us[:done], zmp_err[:done], com_err[:done],
-        feet_pos[:done], feet_ori[:done], nan_commands, limit_violations, fall_time,
+        scenario, done, dt, wall, warmup_s, times, tick_us, zmp_err, com_err,
+        feet_pos, feet_ori, nan_commands, limit_violations, fall_time,
         sim.clipped_commands, log,
     )
-    summary.update(_safety_summary(supervisor, bot, ctrl_us[:done], tick_us[:done]))
+    summary.update(_safety_summary(supervisor, bot, ctrl_us, tick_us))
     summary["plant"] = _plant_summary(scenario, plant_profile, sim)
-    summary.update(_metrics_summary(scenario, summary, times[:done], dt, zmp_feet[:done],
+    summary.update(_metrics_summary(scenario, summary, times, dt, zmp_feet,
                                     loads[:done], robot.total_mass * metrics.GRAVITY))
     summary["survived"] = _survived(summary)
     if series is not None:
-        series.update(log=log, time=times[:done], tick_us=tick_us[:done], zmp_err=zmp_err[:done])
+        series.update(log=log, time=times, tick_us=tick_us, zmp_err=zmp_err)
     if out is not None:
         write_outputs(out, log, summary, figures=figures)
     return summary
