@@ -198,6 +198,29 @@ def test_compiled_fall_geometry_matches_numpy(robot, stance_kin, theta):
 
 
 @pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed")
+def test_compiled_support_check_is_the_same_with_the_imu_pose_already_computed(robot):
+    """The IMU's rotation computed inside the support check, or taken from the kinematics'
+    cache (another query computed it first): the same decisions, tilt and distance, bit for
+    bit, whichever soles are down and across the polygon's rebuilds."""
+    kin = Kinematics(robot)
+    q0 = robot.posture()
+    dets = [FallDetector(robot, 0.001, tau=0.005, jit=True) for _ in range(2)]
+    for det in dets:
+        det.reset(_tilted(0.0))
+    for k in range(600):
+        q = q0 + 0.05 * math.sin(0.01 * k)
+        gyro = np.array([0.0, 0.3 * math.sin(0.05 * k), 0.0])
+        out = []
+        for cached, det in enumerate(dets):
+            kin.update(q)
+            if cached:
+                kin.frame_pose(robot.imu_frame)
+            out.append((det.update(kin, gyro, _tilted(0.3 * math.sin(0.003 * k))), det.tilt,
+                        det.com_outside))
+        assert out[0] == out[1]
+
+
+@pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed")
 def test_compiled_encoder_checks_match_numpy_bit_for_bit(robot):
     """Noise (filtering switched on), a spike, a NaN and a genuine jump through both paths:
     the same joint vectors out and the same fault events."""

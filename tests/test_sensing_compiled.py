@@ -188,3 +188,53 @@ def test_copy_finite_matches_numpy(bad: float | None) -> None:
     else:
         assert bool(copied) == finite
         np.testing.assert_array_equal(dst, src if finite else np.zeros(28))
+
+
+def test_support_check_matches_the_separate_kernels_bit_for_bit() -> None:
+    """`support_check` against `reference_frame` + `fall_geometry` + `polygon_outside`."""
+    from wbc.controller.safety import _edges, support_polygon
+    from wbc.model.compiled import reference_frame
+    from wbc.sensing.compiled import support_check
+
+    def rot(rng):
+        q, _ = np.linalg.qr(rng.standard_normal((3, 3)))
+        return np.asfortranarray(q * np.sign(np.linalg.det(q)))
+
+    rng = np.random.default_rng(8)
+    corners = np.array([[0.05, 0.03], [0.05, -0.03], [-0.05, -0.03], [-0.05, 0.03]])
+    seen = set()
+    for k in range(400):
+        R_f, R_ref = rot(rng), rot(rng) if k % 3 else np.eye(3)
+        R_l = np.eye(3) + 0.05 * rng.standard_normal((3, 3)) * (k % 2)
+        R_r = np.eye(3) + 0.05 * rng.standard_normal((3, 3))
+        p_l, p_r = np.array([0.0, 0.0, 0.0]), np.array([0.0, -0.1, 0.01 * rng.standard_normal()])
+        com = np.array([0.01, -0.05, 0.25]) + 0.05 * rng.standard_normal(3)
+        u = rng.standard_normal(3) * 0.2 + np.array([0.0, 0.0, 1.0])
+        u /= np.linalg.norm(u)
+        hull = support_polygon(np.vstack([corners + p_l[:2], corners + p_r[:2]]))
+        edges = _edges(hull) if k % 5 else np.zeros((0, 5))
+        key = (bool(k % 2), bool(k % 3)) if k % 7 else (True, True)
+        rotate = bool(k % 4)
+        R_ref_frame, p, J = np.empty((3, 3)), np.empty(3), np.empty((6, 1))
+        if rotate:
+            reference_frame(np.zeros((6, 7)), np.zeros(1), np.zeros(1), R_f, np.zeros(3), R_ref,
+                            np.zeros(3), R_ref_frame, p, J)
+        else:
+            R_ref_frame[:] = R_f
+        _, _, g2, x, y, left, right = kernels.fall_geometry(
+            R_ref_frame, *u, com, R_l, p_l, R_r, p_r, corners, 0.02)
+        R = np.empty((3, 3))
+        code, x2, y2, l2, r2, outside = support_check(
+            R, rotate, R_f, R_ref, *u, com, R_l, p_l, R_r, p_r, corners, 0.02, edges, *key)
+        np.testing.assert_array_equal(R, R_ref_frame)
+        if not g2 > 0.2:
+            assert code == 0
+            continue
+        assert (x2, y2, l2, r2) == (x, y, left, right)
+        down = (left, right) if (left or right) else (True, True)
+        if edges.shape[0] and down == key:
+            assert code == 2 and outside == kernels.polygon_outside(edges, x, y)
+        else:
+            assert code == 1
+        seen.add(code)
+    assert seen == {1, 2}

@@ -48,7 +48,7 @@ from wbc.controller.controller import WholeBodyController
 from wbc.exceptions import SafetyConfigError, WbcError
 from wbc.interface import RobotState
 from wbc.model.robot import SIDES
-from wbc.sensing.compiled import copy_finite, imu_up
+from wbc.sensing.compiled import copy_finite, imu_up, support_check
 from wbc.sensing.limit_cycle import LimitCycleMonitor
 from wbc.sensing.plausibility import (
     EncoderPlausibility,
@@ -64,6 +64,7 @@ GRAVITY = 9.81
 SAFE_STATE_ACTION = "controller stopped; q_ref held at the last command"
 _SHAPE3 = (3,)
 _F8 = np.dtype(np.float64)
+_NO_EDGES = np.zeros((0, 5))  # `support_check` without a cached polygon
 
 
 #: faults during which the ZMP regulator is faded out (a command delay only beyond the
@@ -205,6 +206,7 @@ class FallDetector:
              [-0.5 * length, -0.5 * width], [-0.5 * length, 0.5 * width]]
         )
         self._imu = robot.imu_frame
+        self._R = np.zeros((3, 3))  # the IMU's rotation in the reference sole frame
         self._jit = kernels.resolve(jit)
         self.reset()
 
@@ -223,6 +225,7 @@ class FallDetector:
         self._hull: dict[tuple[bool, bool], np.ndarray] = {}
         self._edges: dict[tuple[bool, bool], np.ndarray] = {}
         self._hull_age = 0
+        self._key: tuple[bool, bool] = (True, True)  # the soles of the last support check
         self.reason: str | None = None
 
     #: the tilt and support checks run every this many ticks (the IMU filter every tick)
@@ -346,20 +349,30 @@ class FallDetector:
         return None
 
     def _check_support(self, kin, loaded: Any) -> str | None:
-        """The support check of `update` with the compiled geometry."""
-        R_imu = kin.frame_pose(self._imu)[0]
+        """The support check of `update` with the compiled geometry, in one call
+        (`wbc.sensing.compiled.support_check`) while the soles down keep their polygon."""
+        ops = kin.rotation_operands(self._imu)
         R_l, p_l = kin.sole_pose("left")
         R_r, p_r = kin.sole_pose("right")
+        R_f, R_ref = (kin.frame_pose(self._imu)[0], R_l) if ops is None else ops
+        key = self._key
+        edges = self._edges.get(key) if loaded is None and self._hull_age < 100 else None
+        if edges is None:
+            edges, key = _NO_EDGES, (False, False)
         u0, u1, u2 = self.up
-        _, _, g2, x, y, left, right = kernels.fall_geometry(
-            R_imu, u0, u1, u2, kin.com(), R_l, p_l, R_r, p_r, self._corners, self.contact_tol)
-        if not g2 > 0.2:
+        code, x, y, left, right, outside = support_check(
+            self._R, ops is not None, R_f, R_ref, u0, u1, u2, kin.com(), R_l, p_l, R_r, p_r, self._corners,
+            self.contact_tol, edges, key[0], key[1])
+        if code == 0:
             return "the sole plane is more than 78 deg from horizontal"
-        if loaded is None:
-            feet = (bool(left), bool(right))
-        else:
-            feet = tuple(loaded() if callable(loaded) else loaded)
-        self.com_outside = kernels.polygon_outside(self._support_edges(kin, feet), x, y)
+        if code == 1:
+            if loaded is None:
+                feet = (bool(left), bool(right))
+            else:
+                feet = tuple(loaded() if callable(loaded) else loaded)
+            outside = kernels.polygon_outside(self._support_edges(kin, feet), x, y)
+            self._key = feet if any(feet) else (True, True)
+        self.com_outside = outside
         if self.com_outside > self.com_margin:
             return (f"CoM {100 * self.com_outside:.1f} cm outside the support polygon "
                     "(projected along gravity)")

@@ -286,6 +286,17 @@ class Kinematics:
             self._poses[fid] = pose
         return pose
 
+    def rotation_operands(self, name: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(R_F, R_L)``: the world rotations (views) of frame ``name`` and of the reference
+        sole, whose ``R_Lᵀ R_F`` is ``frame_pose(name)[0]`` on the compiled path (the sum of
+        `compiled.reference_frame`), for a kernel that needs only the rotation; None when
+        that pose is computed already or the path is NumPy's (then ask `frame_pose`)."""
+        self._check_updated()
+        fid = self._fid(name)
+        if not self.jit or fid in self._poses:
+            return None
+        return self._views(fid)[0], self._ref_views[0]
+
     def frame_jacobian(self, name: str) -> np.ndarray:
         """Jacobian (6, n) of a named frame relative to the reference sole, in its axes.
 

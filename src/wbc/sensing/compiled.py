@@ -4,7 +4,8 @@ Each kernel does what its NumPy or Python reference does, in the same order of o
 (bit for bit): `echo_lag` the history search of `LatencyMonitor.update`, `limit_cycle_track`
 the filters of `LimitCycleMonitor.update`, `force_quiet` a tick of `ForcePlausibility.update`
 with no fault open and nothing to report, `imu_up` the IMU filter of
-`FallDetector._update_up`, `copy_finite` the supervisor's check of a command. They save the
+`FallDetector._update_up`, `support_check` the support check of `FallDetector.update`,
+`copy_finite` the supervisor's check of a command. They save the
 per-call overhead of the dozen small NumPy calls or Python method calls a tick costs otherwise.
 """
 
@@ -12,10 +13,10 @@ from __future__ import annotations
 
 import math
 
-from wbc.kernels import njit
+from wbc.kernels import fall_geometry, njit, polygon_outside
 
 __all__ = ["FORCE_PARAMS", "FORCE_SLOTS", "copy_finite", "echo_lag", "force_quiet", "imu_up",
-           "limit_cycle_track"]
+           "limit_cycle_track", "support_check"]
 
 #: the slots of `ForcePlausibility`'s state array (counters and flags as floats, exact)
 FORCE_SLOTS = ("has_prev", "has_total", "total_lp", "has_alpha", "alpha_lp", "alpha_kin_lp",
@@ -221,3 +222,29 @@ def copy_finite(src, dst):
     for i in range(src.shape[0]):
         dst[i] = src[i]
     return 1
+
+
+@njit
+def support_check(R, rotate, R_f, R_ref, u0, u1, u2, com, R_l, p_l, R_r, p_r, corners, tol, edges,
+                  key_l, key_r):
+    """The support check of `FallDetector.update` in one call: the IMU's rotation ``R`` in the
+    reference sole frame (``rotate``: ``R_refᵀ R_f``, as `wbc.model.compiled.reference_frame`
+    computes it; else ``R_f`` itself), `wbc.kernels.fall_geometry`, and
+    `wbc.kernels.polygon_outside` on ``edges`` when the soles found down are the ``key``
+    those edges belong to (both when neither is down). Returns ``(code, x, y, left, right,
+    outside)``: code 0 the sole plane too steep (nothing else computed), 1 ``outside`` not
+    computed (another key: the caller takes its edges), 2 computed."""
+    for i in range(3):
+        for j in range(3):
+            if rotate:
+                R[i, j] = R_ref[0, i] * R_f[0, j] + R_ref[1, i] * R_f[1, j] + R_ref[2, i] * R_f[2, j]
+            else:
+                R[i, j] = R_f[i, j]
+    _, _, g2, x, y, left, right = fall_geometry(R, u0, u1, u2, com, R_l, p_l, R_r, p_r, corners,
+                                                tol)
+    if not g2 > 0.2:
+        return 0, x, y, left, right, 0.0
+    kl, kr = (left, right) if (left or right) else (True, True)
+    if edges.shape[0] == 0 or kl != key_l or kr != key_r:
+        return 1, x, y, left, right, 0.0
+    return 2, x, y, left, right, polygon_outside(edges, x, y)
