@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +15,7 @@ from wbc import kernels
 from wbc.controller.safety import SafetySupervisor
 from wbc.scenarios import metrics
 from wbc.scenarios.compiled import PAIRWISE_FROM, REC_COLUMNS, norm_mode, positive_sum, record_tick
+from wbc.scenarios.kind import ScenarioKind
 from wbc.scenarios.log import RunLog
 from wbc.scenarios.loop import build_loop
 from wbc.scenarios.progress import Progress, announce_compile
@@ -99,6 +101,8 @@ def run_scenario(
     gate = supervisor.gate
     compiled = kernels.ENABLED
     hooks = loop.hooks
+    # the fall test of the tick (the simulation's own, unless the kind has its own)
+    fallen = sim.fell if type(kind).fell is ScenarioKind.fell else partial(kind.fell, loop)
     check_tol = 1e-12
     # the log's column indices, looked up once
     c_q, c_qref = 1, 1 + n
@@ -206,7 +210,7 @@ def run_scenario(
             bar.restart_rate(k)
         if k % _PROGRESS_EVERY == 0:
             bar.update(min(round((t + dt) / dt), ticks))
-        if kind.fell(loop):
+        if fallen():
             fall_time = t
             break
         if supervisor.in_safe_state:

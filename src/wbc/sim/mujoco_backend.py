@@ -568,11 +568,11 @@ class MujocoRobot:
 
     def torso_height(self) -> float:
         """Height of the torso body's CoM above the floor [m]."""
-        return float(self._torso_xipos[2])
+        return self._torso_xipos.item(2)
 
     def torso_tilt(self) -> float:
         """Angle of the torso's z-axis from vertical [rad]."""
-        return float(math.acos(min(1.0, max(-1.0, self._torso_xmat[8]))))
+        return math.acos(min(1.0, max(-1.0, self._torso_xmat.item(8))))
 
     def com_world(self) -> np.ndarray:
         """Whole-robot CoM in the world frame [m]."""
@@ -581,10 +581,8 @@ class MujocoRobot:
     def fell(self, height_ratio: float = FALL_HEIGHT_RATIO, max_tilt: float = FALL_TILT) -> bool:
         """Fallen: torso CoM below ``height_ratio`` × its height at `reset`, or tilt >
         ``max_tilt`` [rad]."""
-        return (
-            self.torso_height() < height_ratio * self.initial_torso_height
-            or self.torso_tilt() > max_tilt
-        )
+        return (self._torso_xipos.item(2) < height_ratio * self.initial_torso_height
+                or math.acos(min(1.0, max(-1.0, self._torso_xmat.item(8)))) > max_tilt)
 
     def render(self, renderer: mujoco.Renderer, camera: str | int = "track") -> np.ndarray:
         """One RGB frame (height, width, 3) of the current state from ``camera``."""
