@@ -473,10 +473,10 @@ class SafetySupervisor:
 
     def _alpha_now(self) -> float | None:
         kin = self.controller.kin
-        try:
-            c = kin.com()
-            pl = kin.sole_pose("left")[1]
-            pr = kin.sole_pose("right")[1]
+        try:  # Python floats: NumPy's arithmetic on them, sooner than on its scalars
+            c = kin.com().tolist()
+            pl = kin.sole_pose("left")[1].tolist()
+            pr = kin.sole_pose("right")[1].tolist()
         except WbcError:  # kinematics not updated yet
             return None
         dx, dy = pl[0] - pr[0], pl[1] - pr[1]
