@@ -109,7 +109,7 @@ class Watchdog:
 
 def support_polygon(points: np.ndarray) -> np.ndarray:
     """Convex hull (counter-clockwise, (m, 2)) of 2-D points (monotone chain)."""
-    pts = sorted({(float(x), float(y)) for x, y in np.asarray(points, dtype=float)[:, :2]})
+    pts = sorted({(x, y) for x, y in np.asarray(points, dtype=float)[:, :2].tolist()})
     if len(pts) <= 2:
         return np.array(pts)
 
@@ -151,9 +151,10 @@ def _edges(hull: np.ndarray) -> np.ndarray:
     next, as `_outside` walks them (for ``wbc.kernels.polygon_outside``)."""
     m = len(hull)
     out = np.zeros((m, 5))
+    points = hull.tolist()  # Python floats: the same arithmetic, sooner than NumPy's scalars
     for i in range(m):
-        ax, ay = hull[i]
-        bx, by = hull[(i + 1) % m]
+        ax, ay = points[i]
+        bx, by = points[(i + 1) % m]
         ex, ey = bx - ax, by - ay
         out[i] = (ax, ay, ex, ey, math.hypot(ex, ey))
     return out

@@ -114,7 +114,7 @@ def limit_cycle_tick(slow, ms, st, zl, zr, lv, rv, wl, wr, min_load, watch_loads
     """`LimitCycleMonitor.update` in one call: `limit_cycle_track` (each foot counted when
     valid and carrying ``min_load``) and the timers ``st`` (above, below, active) of its
     judge; returns 1 when the fault is to be reported or cleared now (the monitor's
-    ``_event``), else 0."""
+    ``_event``), else 2 while it is active, 0 while it is not."""
     level = limit_cycle_track(slow, ms, zl, zr, lv and wl >= min_load, rv and wr >= min_load,
                               wl - wr, watch_loads, a, b, zmp2, load2)
     if level > 1.0:
@@ -125,7 +125,7 @@ def limit_cycle_tick(slow, ms, st, zl, zr, lv, rv, wl, wr, min_load, watch_loads
         st[0] = 0.0
     if (st[2] == 0.0 and st[0] >= confirm) or (st[2] != 0.0 and st[1] >= clear):
         return 1
-    return 0
+    return 0 if st[2] == 0.0 else 2
 
 
 @njit

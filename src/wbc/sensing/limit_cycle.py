@@ -102,7 +102,7 @@ class LimitCycleMonitor:
                 bool(zmp.right_valid), float(zmp.w_left), float(zmp.w_right), self.min_load,
                 bool(self.watch_loads), self._a, self._b, self._zmp2, self._load2, self.dt,
                 self.confirm, self.clear)
-            return self._event(t) if event else bool(self._st[2])
+            return self._event(t) if event == 1 else event == 2
         for i, (valid, w, p) in enumerate(((zmp.left_valid, zmp.w_left, left),
                                            (zmp.right_valid, zmp.w_right, right))):
             if valid and w >= self.min_load:
