@@ -405,3 +405,19 @@ def test_compiled_delayed_command_matches_the_numpy_path_bit_for_bit(robot, dela
         np.testing.assert_array_equal(fast.clipped_per_joint, ref.clipped_per_joint)
         np.testing.assert_array_equal(fast.read().q, ref.read().q)
     assert fast.clipped_commands >= 4  # the knee at 100 rad, at least
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_noise_drawn_in_blocks_is_the_stream_of_one_draw_per_reading(robot, jit):
+    """Each reading's encoder noise is the next draw of the seed's stream, across the
+    blocks drawn at once and a reset (which starts the stream again)."""
+    sim = MujocoRobot(robot, plant=PlantProfile(force_lag=0.002), encoder_noise_std=1e-3,
+                      force_noise_std=0.5, seed=4, jit=jit)
+    assert sim._plant_kernel is jit
+    for ticks in (150, 70):
+        sim.reset()
+        rng = np.random.default_rng(4)
+        for _ in range(ticks):
+            sim.step()
+            z = rng.standard_normal(robot.n + 8)
+            np.testing.assert_array_equal(sim.read().q, _true_q(sim) + 1e-3 * z[: robot.n])

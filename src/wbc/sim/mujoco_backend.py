@@ -59,6 +59,7 @@ FALL_TILT = 0.8
 
 
 _CLIP_TOL = 1e-9  # [rad] a command this close to a limit is not counted as clipped
+_NOISE_BLOCK = 64  # sensor readings whose noise is drawn in one call
 
 
 def _view_or_index(array: np.ndarray, index: np.ndarray) -> np.ndarray | None:
@@ -190,7 +191,9 @@ class MujocoRobot:
         if self._force_noise > 0:
             scale += [self._force_noise] * self._n_pads
         self._noise_scale = np.array(scale)
-        self._noise = np.zeros(len(scale)) if scale else None
+        # the noise of _NOISE_BLOCK readings drawn at once (the same stream as one draw each)
+        self._noise = np.zeros((_NOISE_BLOCK, len(scale))) if scale else None
+        self._noise_next = _NOISE_BLOCK  # the block's next row (the block size: draw anew)
         plant = self.plant
         self._delay = plant.command_delay
         self._fifo = np.zeros((self._delay, n))  # the commands on their way to the servos
@@ -207,7 +210,7 @@ class MujocoRobot:
         self._has_bias = plant.force_bias_std > 0
         # a lagged reading depends on every tick's force, so it is sampled after every step
         self._eager = self._lag_a < 1.0
-        self._noise_or_empty = np.zeros(0) if self._noise is None else self._noise
+        self._no_noise = np.zeros(0)
         self._plant_kernel = self._jit and (
             self._lag_a < 1.0 or self._has_bias or self._quantum > 0.0)
 
@@ -278,13 +281,17 @@ class MujocoRobot:
         self._pad_forces(self._truth)  # kept: `foot_loads` of this step reuses it
         self._truth_fresh = True
         noise = self._noise
-        if noise is not None:
-            # one draw, encoders then pads: the same stream as one draw per vector and per foot
-            self._rng.standard_normal(out=noise)
+        if noise is not None:  # encoders then pads: one row of the block per reading
+            i = self._noise_next
+            if i == _NOISE_BLOCK:
+                self._rng.standard_normal(out=noise)
+                i = 0
+            self._noise_next = i + 1
+            noise = noise[i]
         if self._plant_kernel:  # the copy, the noise's scale, the sensor errors in one call
             sensor_errors(self._truth, flat, self._lag_y, self._lag_started, self._lag_a,
-                          self._bias, self._noise_or_empty, self._noise_scale, self._noise_q, q,
-                          self._quantum)
+                          self._bias, self._no_noise if noise is None else noise,
+                          self._noise_scale, self._noise_q, q, self._quantum)
             self._lag_started = True
         else:
             np.copyto(flat, self._truth)
@@ -425,6 +432,7 @@ class MujocoRobot:
         self._clipped_commands = 0
         self._clipped_per_joint = np.zeros(self.robot.n, dtype=int)
         self._rng = np.random.default_rng(self.seed)
+        self._noise_next = _NOISE_BLOCK
         self._fresh = self._truth_fresh = False
         self._fifo_head = 0
         self._fifo_filled = 0
