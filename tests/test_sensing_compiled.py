@@ -265,27 +265,3 @@ def test_send_checked_is_copy_finite_the_history_row_and_the_limit_cycle(bad) ->
         np.testing.assert_array_equal(rings[0], rings[1])
         np.testing.assert_array_equal(mons[0]._ms, mons[1]._ms)
         np.testing.assert_array_equal(mons[0]._st, mons[1]._st)
-
-
-def test_accept_quiet_is_encoder_accept_and_force_quiet() -> None:
-    from wbc.sensing.compiled import FORCE_PARAMS, FORCE_SLOTS, accept_quiet, force_quiet
-
-    rng = np.random.default_rng(4)
-    p = np.array([-5.0, 400.0, 0.05, 86.5, 0.7, 1.3, 200.0, 200.0])
-    assert p.size == len(FORCE_PARAMS)
-    a = [np.zeros(N), np.full(N, 0.01), np.zeros(N, dtype=bool), np.zeros((3, N)),
-         np.zeros(8), np.zeros(len(FORCE_SLOTS))]
-    b = [x.copy() for x in a]
-    for k in range(200):
-        q = rng.normal(scale=0.012, size=N)
-        fl, fr = rng.normal(10.8, 1.0, 4), rng.normal(10.8, 1.0, 4)
-        if k % 31 == 3:
-            fl[1] = -9.0
-        acc, band, ok, hist, prev, st = a
-        out = accept_quiet(q, acc, band, ok, hist, k % 3, fl, fr, prev, st, p, 0.5, k % 7 != 0)
-        acc, band, ok, hist, prev, st = b
-        ref = (kernels.encoder_accept(q, acc, band, ok, hist, k % 3),
-               force_quiet(fl, fr, prev, st, p, 0.5, k % 7 != 0))
-        assert out == ref
-        for x, y in zip(a, b, strict=True):
-            np.testing.assert_array_equal(x, y)

@@ -48,7 +48,7 @@ from wbc.controller.controller import WholeBodyController
 from wbc.exceptions import SafetyConfigError, WbcError
 from wbc.interface import RobotState
 from wbc.model.robot import SIDES
-from wbc.sensing.compiled import accept_quiet, copy_finite, imu_up, send_checked, support_check
+from wbc.sensing.compiled import copy_finite, imu_up, send_checked, support_check
 from wbc.sensing.limit_cycle import LimitCycleMonitor
 from wbc.sensing.plausibility import (
     EncoderPlausibility,
@@ -522,18 +522,8 @@ class SafetySupervisor:
         if self.checks:
             if echo is not None:
                 self.latency.update(t, echo)
-            alpha, upright = self._alpha_kin(), self.fall.tilt < 0.3
-            enc = self.encoders.accept_args(q)
-            quiet = None if enc is None else self.forces.quiet_args(forces, alpha, upright)
-            if quiet is None:
-                q = self.encoders.update(t, q)
-                forces = self.forces.update(t, forces, alpha, upright=upright)
-            else:  # both checks' arithmetic in one compiled call
-                good, code = accept_quiet(*enc, *quiet)
-                q = self.encoders.finish(t, q, good, enc[5])
-                checked = self.forces.quiet_result(forces, code)
-                forces = (self.forces.update(t, forces, alpha, upright=upright) if checked is None
-                          else checked)
+            q = self.encoders.update(t, q)
+            forces = self.forces.update(t, forces, self._alpha_kin(), upright=self.fall.tilt < 0.3)
         if self.gate is not None:
             off_faults = self.off_faults
             off = bool(log.active) and any(

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import math
 
-from wbc.kernels import encoder_accept, fall_geometry, njit, polygon_outside
+from wbc.kernels import fall_geometry, njit, polygon_outside
 
-__all__ = ["FORCE_PARAMS", "FORCE_SLOTS", "accept_quiet", "copy_finite", "echo_lag", "force_quiet", "imu_up",
+__all__ = ["FORCE_PARAMS", "FORCE_SLOTS", "copy_finite", "echo_lag", "force_quiet", "imu_up",
            "limit_cycle_tick", "limit_cycle_track", "send_checked", "support_check"]
 
 #: the slots of `ForcePlausibility`'s state array (counters and flags as floats, exact)
@@ -284,12 +284,3 @@ def send_checked(src, dst, ring, row, slow, ms, st, zl, zr, lv, rv, wl, wr, min_
     event = limit_cycle_tick(slow, ms, st, zl, zr, lv, rv, wl, wr, min_load, watch_loads, a, b,
                              zmp2, load2, dt, confirm, clear)
     return copied, event
-
-
-@njit
-def accept_quiet(q, accepted, band, ok, hist, h, fl, fr, prev, st, p, alpha_kin, upright):
-    """The supervisor's input checks in one call: `wbc.kernels.encoder_accept` of the encoder
-    reading (`EncoderPlausibility.accept_args`) and `force_quiet` of the foot forces
-    (`ForcePlausibility.quiet_args`); returns both results."""
-    return (encoder_accept(q, accepted, band, ok, hist, h),
-            force_quiet(fl, fr, prev, st, p, alpha_kin, upright))

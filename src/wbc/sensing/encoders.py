@@ -12,8 +12,6 @@ from wbc.exceptions import SafetyConfigError
 from wbc.sensing.faultlog import FaultLog
 from wbc.validation import real
 
-_F8 = np.dtype(np.float64)
-
 
 class EncoderPlausibility:
     """Rejects impossible encoder readings and filters noisy ones (see the module docstring).
@@ -86,7 +84,6 @@ class EncoderPlausibility:
         self._ticks = 0
         self._started = False
         self._jit = kernels.resolve(jit)
-        self._shape = (self.n,)
         self._set_band()
 
     @property
@@ -123,15 +120,6 @@ class EncoderPlausibility:
         self._started = bool(np.all(np.isfinite(q)))
         self._set_band()
 
-    def accept_args(self, q: np.ndarray) -> tuple | None:
-        """The arguments of `wbc.kernels.encoder_accept` for reading ``q``, for a caller that
-        runs it inside its own compiled call and then `finish`; None where `update` does
-        something else (not compiled, a wrong shape, not started)."""
-        if not (self._jit and self._started and type(q) is np.ndarray and q.dtype == _F8
-                and q.shape == self._shape):
-            return None
-        return q, self.accepted, self._band, self._ok, self._hist, (self._h + 1) % 3
-
     def update(self, t: float, q: np.ndarray) -> np.ndarray:
         """Check one reading (n,); returns the joint vector for the controller."""
         q = np.asarray(q, dtype=float)
@@ -155,12 +143,6 @@ class EncoderPlausibility:
             if good:
                 np.copyto(self.accepted, q)
                 self._hist[h] = self.accepted
-        return self.finish(t, q, good, h)
-
-    def finish(self, t: float, q: np.ndarray, good: bool, h: int) -> np.ndarray:
-        """The rest of `update` after the acceptance test (``good``: every joint within its
-        band; ``h``: the history slot); returns the joint vector for the controller."""
-        ok = self._ok
         if good:
             if self._rejecting:
                 self._since.fill(1.0)

@@ -259,31 +259,6 @@ class ForcePlausibility:
             self.log.clear(t, kind, source)
 
     # -- the tick --------------------------------------------------------------------------
-    def quiet_args(self, forces: Any, alpha_kin: float | None, upright: bool) -> tuple | None:
-        """The arguments of `wbc.sensing.compiled.force_quiet` for this sample (`update`'s
-        arguments), or None where `update` goes straight to its Python path."""
-        if not (self._jit and not self._causes and type(forces) is dict):
-            return None
-        fl, fr = forces.get("left"), forces.get("right")
-        if not (type(fl) is np.ndarray and type(fr) is np.ndarray and fl.dtype is _F8
-                and fr.dtype is _F8 and fl.ndim == 1 and fr.ndim == 1):
-            return None
-        return (fl, fr, self._prev_a, self._st, self._p,
-                math.nan if alpha_kin is None else alpha_kin, upright)
-
-    def quiet_result(self, forces: dict[str, np.ndarray], code: int) -> dict[str, np.ndarray] | None:
-        """The forces to use after `force_quiet` returned ``code``; None when the tick was not
-        a quiet one (`update` must check it)."""
-        if not code:
-            return None
-        dropped = self.dropped
-        dropped["left"] = dropped["right"] = False
-        if code == 1:
-            return forces
-        fl, fr = forces["left"], forces["right"]
-        return {"left": np.maximum(fl, 0.0) if fl.min() < 0.0 else fl,
-                "right": np.maximum(fr, 0.0) if fr.min() < 0.0 else fr}
-
     def update(
         self,
         t: float,
@@ -300,11 +275,19 @@ class ForcePlausibility:
         """
         if forces is None:
             return None
-        args = self.quiet_args(forces, alpha_kin, upright)
-        if args is not None:
-            out = self.quiet_result(forces, force_quiet(*args))
-            if out is not None:
-                return out
+        if self._jit and not self._causes and type(forces) is dict:
+            fl, fr = forces.get("left"), forces.get("right")
+            if (type(fl) is np.ndarray and type(fr) is np.ndarray and fl.dtype is _F8
+                    and fr.dtype is _F8 and fl.ndim == 1 and fr.ndim == 1):
+                code = force_quiet(fl, fr, self._prev_a, self._st, self._p,
+                                   math.nan if alpha_kin is None else alpha_kin, upright)
+                if code:
+                    dropped = self.dropped
+                    dropped["left"] = dropped["right"] = False
+                    if code == 1:
+                        return forces
+                    return {"left": np.maximum(fl, 0.0) if fl.min() < 0.0 else fl,
+                            "right": np.maximum(fr, 0.0) if fr.min() < 0.0 else fr}
         try:
             fl, fr = forces["left"], forces["right"]
             vl, vr = _floats(fl), _floats(fr)
