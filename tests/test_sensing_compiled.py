@@ -239,29 +239,3 @@ def test_support_check_matches_the_separate_kernels_bit_for_bit() -> None:
             assert code == 1
         seen.add(code)
     assert seen == {1, 2}
-
-
-@pytest.mark.parametrize("bad", [None, np.nan, 1e301])
-def test_send_checked_is_copy_finite_the_history_row_and_the_limit_cycle(bad) -> None:
-    from wbc.sensing.compiled import copy_finite, limit_cycle_tick, send_checked
-
-    rng = np.random.default_rng(2)
-    mons = [LimitCycleMonitor(86.5, 0.001, log=FaultLog(), jit=True) for _ in range(2)]
-    held = [np.zeros(N), np.zeros(N)]
-    rings = [np.zeros((4, N)), np.zeros((4, N))]
-    for k in range(300):
-        q = rng.standard_normal(N)
-        if bad is not None and k % 50 == 7:
-            q[3] = bad
-        zmp = _Zmp(rng.normal(scale=3e-3, size=2), rng.normal(scale=3e-3, size=2),
-                   40.0 + 20 * np.sin(0.9 * k), 40.0, left_valid=k % 9 != 0)
-        row = k % 4
-        out = send_checked(q, held[0], rings[0], row, *mons[0].tick_args(zmp))
-        copied = copy_finite(q, held[1])
-        if copied >= 0:
-            rings[1][row] = held[1]
-        assert out == (copied, limit_cycle_tick(*mons[1].tick_args(zmp)))
-        np.testing.assert_array_equal(held[0], held[1])
-        np.testing.assert_array_equal(rings[0], rings[1])
-        np.testing.assert_array_equal(mons[0]._ms, mons[1]._ms)
-        np.testing.assert_array_equal(mons[0]._st, mons[1]._st)

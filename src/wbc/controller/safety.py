@@ -48,7 +48,7 @@ from wbc.controller.controller import WholeBodyController
 from wbc.exceptions import SafetyConfigError, WbcError
 from wbc.interface import RobotState
 from wbc.model.robot import SIDES
-from wbc.sensing.compiled import copy_finite, imu_up, send_checked, support_check
+from wbc.sensing.compiled import copy_finite, imu_up, support_check
 from wbc.sensing.limit_cycle import LimitCycleMonitor
 from wbc.sensing.plausibility import (
     EncoderPlausibility,
@@ -535,17 +535,10 @@ class SafetySupervisor:
         q_ref = self.controller.step(t, q, forces)
         self.last_controller_s = time.perf_counter() - c1
         copied = -1
-        slot = event = None  # the compiled call's latency slot and limit-cycle event
         if self._jit and type(q_ref) is np.ndarray and q_ref.dtype == _F8 and q_ref.ndim == 1 and (
                 q_ref.shape == self.q_ref.shape):
-            cycle = self.limit_cycle.tick_args(self.controller.info.zmp) if self.checks else None
-            if cycle is None:
-                copied = copy_finite(q_ref, self.q_ref)
-            else:  # the copy, the command into the latency history and the limit cycle at once
-                slot = self.latency.next_slot()
-                copied, event = send_checked(q_ref, self.q_ref, *slot, *cycle)
-        undecided = copied < 0
-        if undecided:  # the reference check
+            copied = copy_finite(q_ref, self.q_ref)
+        if copied < 0:  # the reference check
             copied = math.isfinite(q_ref.sum())
             if copied:
                 self.q_ref[:] = q_ref
@@ -555,20 +548,15 @@ class SafetySupervisor:
         for code in self.controller.info.faults:
             log.report(t, code, "controller", "reported by WholeBodyController.step",
                        "previous command held" if code.startswith("encoder") else "Δq = 0")
-        if event is not None:
-            self.limit_cycle.finish(t, event)
-        elif self.checks:
+        if self.checks:
             self.limit_cycle.update(t, self.controller.info.zmp)
         # 6. falls
         reason = self.fall.update(self.controller.kin, state.gyro, state.accel)
         if reason is not None:
             self.safe_state = {"time_s": round(t, 6), "reason": reason, "action": SAFE_STATE_ACTION}
             log.report(t, "fall_detected", "robot", reason, SAFE_STATE_ACTION)
-        if slot is None:
-            if self.checks:
-                self.latency.sent(self.q_ref)
-        elif undecided:  # the compiled call left the slot to fill
-            slot[0][slot[1]] = self.q_ref
+        if self.checks:
+            self.latency.sent(self.q_ref)
         self._finish(t, c0)
         return self.q_ref
 

@@ -16,7 +16,7 @@ import math
 from wbc.kernels import fall_geometry, njit, polygon_outside
 
 __all__ = ["FORCE_PARAMS", "FORCE_SLOTS", "copy_finite", "echo_lag", "force_quiet", "imu_up",
-           "limit_cycle_tick", "limit_cycle_track", "send_checked", "support_check"]
+           "limit_cycle_tick", "limit_cycle_track", "support_check"]
 
 #: the slots of `ForcePlausibility`'s state array (counters and flags as floats, exact)
 FORCE_SLOTS = ("has_prev", "has_total", "total_lp", "has_alpha", "alpha_lp", "alpha_kin_lp",
@@ -268,19 +268,3 @@ def support_check(R, rotate, R_f, R_ref, u0, u1, u2, com, R_l, p_l, R_r, p_r, co
     if edges.shape[0] == 0 or kl != key_l or kr != key_r:
         return 1, x, y, left, right, 0.0
     return 2, x, y, left, right, polygon_outside(edges, x, y)
-
-
-@njit
-def send_checked(src, dst, ring, row, slow, ms, st, zl, zr, lv, rv, wl, wr, min_load, watch_loads,
-                 a, b, zmp2, load2, dt, confirm, clear):
-    """The supervisor after its controller, in one call: `copy_finite` of the command ``src``
-    into the held one ``dst``, the command then held into the latency history ``ring[row]``
-    (unless undecided: nothing written), and `limit_cycle_tick` on the other arguments.
-    Returns ``(copy_finite's result, limit_cycle_tick's)``."""
-    copied = copy_finite(src, dst)
-    if copied >= 0:
-        for i in range(dst.shape[0]):
-            ring[row, i] = dst[i]
-    event = limit_cycle_tick(slow, ms, st, zl, zr, lv, rv, wl, wr, min_load, watch_loads, a, b,
-                             zmp2, load2, dt, confirm, clear)
-    return copied, event

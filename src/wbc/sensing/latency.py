@@ -60,15 +60,9 @@ class LatencyMonitor:
 
     def sent(self, q_ref: np.ndarray) -> None:
         """Record the command just sent."""
-        ring, row = self.next_slot()
-        ring[row] = q_ref
-
-    def next_slot(self) -> tuple[np.ndarray, int]:
-        """``(ring, row)``: the history, advanced by one command, and the row to fill with it
-        (what `sent` does, for a caller that writes the row itself)."""
         self._head = (self._head + 1) % self.depth
+        self._sent[self._head] = q_ref
         self._count += 1
-        return self._sent, self._head
 
     #: the echo is compared every this many ticks
     EVERY = 5

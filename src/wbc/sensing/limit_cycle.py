@@ -91,32 +91,18 @@ class LimitCycleMonitor:
         """RMS of the fast part: left ZMP x, y [m], right ZMP x, y [m], load difference [N]."""
         return tuple(math.sqrt(m) for m in self._ms)
 
-    def tick_args(self, zmp: ZmpMeasurement | None) -> tuple | None:
-        """The arguments of `wbc.sensing.compiled.limit_cycle_tick` for this tick's
-        measurement, or None where `update` takes its Python path (or has nothing to do)."""
-        if zmp is None or not self._jit:
-            return None
-        left, right = zmp.zmp_left, zmp.zmp_right
-        if type(left) is not np.ndarray or type(right) is not np.ndarray:
-            return None
-        return (self._slow, self._ms, self._st, left, right, bool(zmp.left_valid),
-                bool(zmp.right_valid), float(zmp.w_left), float(zmp.w_right), self.min_load,
-                bool(self.watch_loads), self._a, self._b, self._zmp2, self._load2, self.dt,
-                self.confirm, self.clear)
-
-    def finish(self, t: float, event: int) -> bool:
-        """After `limit_cycle_tick` returned ``event``: report or clear the fault if due;
-        returns whether a limit cycle is active."""
-        return self._event(t) if event == 1 else event == 2
-
     def update(self, t: float, zmp: ZmpMeasurement | None) -> bool:
         """Take this tick's ZMP measurement; returns whether a limit cycle is active."""
         if zmp is None:
             return self.active
-        args = self.tick_args(zmp)
-        if args is not None:
-            return self.finish(t, limit_cycle_tick(*args))
         left, right = zmp.zmp_left, zmp.zmp_right
+        if self._jit and type(left) is np.ndarray and type(right) is np.ndarray:
+            event = limit_cycle_tick(
+                self._slow, self._ms, self._st, left, right, bool(zmp.left_valid),
+                bool(zmp.right_valid), float(zmp.w_left), float(zmp.w_right), self.min_load,
+                bool(self.watch_loads), self._a, self._b, self._zmp2, self._load2, self.dt,
+                self.confirm, self.clear)
+            return self._event(t) if event == 1 else event == 2
         for i, (valid, w, p) in enumerate(((zmp.left_valid, zmp.w_left, left),
                                            (zmp.right_valid, zmp.w_right, right))):
             if valid and w >= self.min_load:
