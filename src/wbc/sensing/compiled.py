@@ -16,7 +16,7 @@ import math
 from wbc.kernels import fall_geometry, njit, polygon_outside
 
 __all__ = ["FORCE_PARAMS", "FORCE_SLOTS", "copy_finite", "echo_lag", "force_quiet", "imu_up",
-           "limit_cycle_tick", "limit_cycle_track", "support_check"]
+           "limit_cycle_track", "support_check"]
 
 #: the slots of `ForcePlausibility`'s state array (counters and flags as floats, exact)
 FORCE_SLOTS = ("has_prev", "has_total", "total_lp", "has_alpha", "alpha_lp", "alpha_kin_lp",
@@ -106,26 +106,6 @@ def limit_cycle_track(slow, ms, zl, zr, use_l, use_r, w_diff, watch_loads, a, b,
     if other > level:
         level = other
     return level
-
-
-@njit
-def limit_cycle_tick(slow, ms, st, zl, zr, lv, rv, wl, wr, min_load, watch_loads, a, b, zmp2,
-                     load2, dt, confirm, clear):
-    """`LimitCycleMonitor.update` in one call: `limit_cycle_track` (each foot counted when
-    valid and carrying ``min_load``) and the timers ``st`` (above, below, active) of its
-    judge; returns 1 when the fault is to be reported or cleared now (the monitor's
-    ``_event``), else 2 while it is active, 0 while it is not."""
-    level = limit_cycle_track(slow, ms, zl, zr, lv and wl >= min_load, rv and wr >= min_load,
-                              wl - wr, watch_loads, a, b, zmp2, load2)
-    if level > 1.0:
-        st[0] += dt
-        st[1] = 0.0
-    elif level < 0.25:
-        st[1] += dt
-        st[0] = 0.0
-    if (st[2] == 0.0 and st[0] >= confirm) or (st[2] != 0.0 and st[1] >= clear):
-        return 1
-    return 0 if st[2] == 0.0 else 2
 
 
 @njit

@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from wbc import kernels
-from wbc.sensing.compiled import limit_cycle_tick
+from wbc.sensing.compiled import limit_cycle_track
 from wbc.sensing.faultlog import FaultLog
 from wbc.sensing.zmp import ZmpMeasurement
 
@@ -61,12 +61,9 @@ class LimitCycleMonitor:
         self._ms: list[float] | np.ndarray = [0.0] * 5
         if self._jit:
             self._slow, self._ms = np.array(self._slow), np.array(self._ms)
-        self._st = np.zeros(3)  # the time above, below the thresholds [s]; 1: active
-
-    @property
-    def active(self) -> bool:
-        """A limit cycle is reported and not cleared."""
-        return bool(self._st[2])
+        self._above = 0.0
+        self._below = 0.0
+        self.active = False
 
     def _track(self, i: int, x: float) -> None:
         """Signal ``i``'s new sample: its fast part's mean square (allocation-free)."""
@@ -97,12 +94,12 @@ class LimitCycleMonitor:
             return self.active
         left, right = zmp.zmp_left, zmp.zmp_right
         if self._jit and type(left) is np.ndarray and type(right) is np.ndarray:
-            event = limit_cycle_tick(
-                self._slow, self._ms, self._st, left, right, bool(zmp.left_valid),
-                bool(zmp.right_valid), float(zmp.w_left), float(zmp.w_right), self.min_load,
-                bool(self.watch_loads), self._a, self._b, self._zmp2, self._load2, self.dt,
-                self.confirm, self.clear)
-            return self._event(t) if event == 1 else event == 2
+            min_load = self.min_load
+            level = limit_cycle_track(
+                self._slow, self._ms, left, right, bool(zmp.left_valid and zmp.w_left >= min_load),
+                bool(zmp.right_valid and zmp.w_right >= min_load), float(zmp.w_left - zmp.w_right),
+                bool(self.watch_loads), self._a, self._b, self._zmp2, self._load2)
+            return self._judge(t, level)
         for i, (valid, w, p) in enumerate(((zmp.left_valid, zmp.w_left, left),
                                            (zmp.right_valid, zmp.w_right, right))):
             if valid and w >= self.min_load:
@@ -121,26 +118,19 @@ class LimitCycleMonitor:
 
     def _judge(self, t: float, level: float) -> bool:
         """Confirm or clear the fault from this tick's ``level`` (1: the threshold)."""
-        st = self._st
         if level > 1.0:
-            st[0] += self.dt
-            st[1] = 0.0
+            self._above += self.dt
+            self._below = 0.0
         elif level < 0.25:
-            st[1] += self.dt
-            st[0] = 0.0
-        return self._event(t)
-
-    def _event(self, t: float) -> bool:
-        """Report the fault once above the threshold ``confirm`` [s], clear it once below
-        ``clear`` [s]; returns whether it is active."""
-        st = self._st
-        if not st[2] and st[0] >= self.confirm:
-            st[2] = 1.0
+            self._below += self.dt
+            self._above = 0.0
+        if not self.active and self._above >= self.confirm:
+            self.active = True
             r = self.rms
             self.log.report(t, "limit_cycle", "forces",
                             f"sustained rocking: fast ZMP RMS up to {1e3 * max(r[:4]):.1f} mm, "
                             f"load difference RMS {r[4]:.0f} N", LIMIT_CYCLE_FALLBACK)
-        elif st[2] and st[1] >= self.clear:
-            st[2] = 0.0
+        elif self.active and self._below >= self.clear:
+            self.active = False
             self.log.clear(t, "limit_cycle", "forces")
-        return bool(st[2])
+        return self.active
