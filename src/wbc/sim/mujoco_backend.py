@@ -44,23 +44,13 @@ from wbc import kernels
 from wbc.exceptions import ModelError
 from wbc.interface import RobotState
 from wbc.model.robot import RobotModel
-from wbc.sim.plant import PlantProfile, force_bias, lag_gain, perturb_bodies, sensor_errors
+from wbc.sim.plant import PlantProfile, delay_command, force_bias, lag_gain, perturb_bodies, sensor_errors
 from wbc.sim.scene import Push, SimulationError, build_scene, scene_index
 from wbc.sim.video import VideoRecorder, check_display, check_video_path, launch_viewer
 from wbc.validation import real
 
-__all__ = [
-    "FALL_HEIGHT_RATIO",
-    "FALL_TILT",
-    "MujocoRobot",
-    "Push",
-    "SimulationError",
-    "VideoRecorder",
-    "build_scene",
-    "check_display",
-    "check_video_path",
-    "launch_viewer",
-]
+__all__ = ["FALL_HEIGHT_RATIO", "FALL_TILT", "MujocoRobot", "Push", "SimulationError", "VideoRecorder",
+           "build_scene", "check_display", "check_video_path", "launch_viewer"]
 
 FALL_HEIGHT_RATIO = 0.6
 """`MujocoRobot.fell`: fallen when the torso CoM is below this fraction of its initial height."""
@@ -69,6 +59,7 @@ FALL_TILT = 0.8
 
 
 _CLIP_TOL = 1e-9  # [rad] a command this close to a limit is not counted as clipped
+_NOISE_BLOCK = 64  # sensor readings whose noise is drawn in one call
 
 
 def _view_or_index(array: np.ndarray, index: np.ndarray) -> np.ndarray | None:
@@ -200,7 +191,9 @@ class MujocoRobot:
         if self._force_noise > 0:
             scale += [self._force_noise] * self._n_pads
         self._noise_scale = np.array(scale)
-        self._noise = np.zeros(len(scale)) if scale else None
+        # the noise of _NOISE_BLOCK readings drawn at once (the same stream as one draw each)
+        self._noise = np.zeros((_NOISE_BLOCK, len(scale))) if scale else None
+        self._noise_next = _NOISE_BLOCK  # the block's next row (the block size: draw anew)
         plant = self.plant
         self._delay = plant.command_delay
         self._fifo = np.zeros((self._delay, n))  # the commands on their way to the servos
@@ -217,7 +210,7 @@ class MujocoRobot:
         self._has_bias = plant.force_bias_std > 0
         # a lagged reading depends on every tick's force, so it is sampled after every step
         self._eager = self._lag_a < 1.0
-        self._noise_or_empty = np.zeros(0) if self._noise is None else self._noise
+        self._no_noise = np.zeros(0)
         self._plant_kernel = self._jit and (
             self._lag_a < 1.0 or self._has_bias or self._quantum > 0.0)
 
@@ -287,17 +280,23 @@ class MujocoRobot:
         flat = self._flat
         self._pad_forces(self._truth)  # kept: `foot_loads` of this step reuses it
         self._truth_fresh = True
-        np.copyto(flat, self._truth)
         noise = self._noise
-        if noise is not None:
-            # one draw, encoders then pads: the same stream as one draw per vector and per foot
-            self._rng.standard_normal(out=noise)
-            noise *= self._noise_scale
-        if self._plant_kernel:  # the plant's sensor errors in one compiled call
-            sensor_errors(flat, self._lag_y, self._lag_started, self._lag_a, self._bias,
-                          self._noise_or_empty, self._noise_q, q, self._quantum)
+        if noise is not None:  # encoders then pads: one row of the block per reading
+            i = self._noise_next
+            if i == _NOISE_BLOCK:
+                self._rng.standard_normal(out=noise)
+                i = 0
+            self._noise_next = i + 1
+            noise = noise[i]
+        if self._plant_kernel:  # the copy, the noise's scale, the sensor errors in one call
+            sensor_errors(self._truth, flat, self._lag_y, self._lag_started, self._lag_a,
+                          self._bias, self._no_noise if noise is None else noise,
+                          self._noise_scale, self._noise_q, q, self._quantum)
             self._lag_started = True
         else:
+            np.copyto(flat, self._truth)
+            if noise is not None:
+                noise *= self._noise_scale
             self._sensor_errors(flat, q, noise)
         if self._qvel_view is not None:
             np.copyto(self._dq, self._qvel_view)
@@ -362,30 +361,32 @@ class MujocoRobot:
 
     def _command_delayed(self, q_ref: ArrayLike) -> None:
         """`command` through the FIFO of the command delay: clip into ``_pending``, then send
-        the oldest queued reference to the servos once the FIFO is full."""
-        pending = self._pending
+        the oldest queued reference to the servos once the FIFO is full (compiled: one call)."""
+        pending, send = self._pending, self._fifo_filled == self._delay
         out = -1
         if (self._jit and type(q_ref) is np.ndarray and q_ref.dtype == np.float64
-                and q_ref.shape == pending.shape):
-            out = kernels.command_clip(q_ref, self._ctrl_lo, self._ctrl_hi, _CLIP_TOL, pending,
-                                       self._identity, self._clipped_per_joint)
-        if out < 0:
+                and q_ref.shape == pending.shape and self._ctrl_view is not None):
+            out = delay_command(q_ref, self._ctrl_lo, self._ctrl_hi, _CLIP_TOL, pending,
+                                self._identity, self._clipped_per_joint, self._fifo,
+                                self._fifo_head, send, self._ctrl_view)
+        queued = out >= 0
+        if not queued:
             q = self.robot.check_q(q_ref, "q_ref")
             out_mask = (q < self._ctrl_lo - _CLIP_TOL) | (q > self._ctrl_hi + _CLIP_TOL)
             out = int(np.count_nonzero(out_mask))
             self._clipped_per_joint += out_mask
             np.clip(q, self._ctrl_lo, self._ctrl_hi, out=pending)
+            slot = self._fifo[self._fifo_head]
+            if send:  # the oldest reference reaches the servos now
+                if self._ctrl_view is not None:
+                    np.copyto(self._ctrl_view, slot)
+                else:
+                    self.data.ctrl[self._act] = slot
+            np.copyto(slot, pending)
         if out:
             self._clipped_commands += 1
-        slot = self._fifo[self._fifo_head]
-        if self._fifo_filled == self._delay:  # the oldest reference reaches the servos now
-            if self._ctrl_view is not None:
-                np.copyto(self._ctrl_view, slot)
-            else:
-                self.data.ctrl[self._act] = slot
-        else:
+        if not send:
             self._fifo_filled += 1
-        np.copyto(slot, pending)
         self._fifo_head = (self._fifo_head + 1) % self._delay
 
     def step(self) -> None:
@@ -431,6 +432,7 @@ class MujocoRobot:
         self._clipped_commands = 0
         self._clipped_per_joint = np.zeros(self.robot.n, dtype=int)
         self._rng = np.random.default_rng(self.seed)
+        self._noise_next = _NOISE_BLOCK
         self._fresh = self._truth_fresh = False
         self._fifo_head = 0
         self._fifo_filled = 0
@@ -574,11 +576,11 @@ class MujocoRobot:
 
     def torso_height(self) -> float:
         """Height of the torso body's CoM above the floor [m]."""
-        return float(self._torso_xipos[2])
+        return self._torso_xipos.item(2)
 
     def torso_tilt(self) -> float:
         """Angle of the torso's z-axis from vertical [rad]."""
-        return float(math.acos(min(1.0, max(-1.0, self._torso_xmat[8]))))
+        return math.acos(min(1.0, max(-1.0, self._torso_xmat.item(8))))
 
     def com_world(self) -> np.ndarray:
         """Whole-robot CoM in the world frame [m]."""
@@ -587,10 +589,8 @@ class MujocoRobot:
     def fell(self, height_ratio: float = FALL_HEIGHT_RATIO, max_tilt: float = FALL_TILT) -> bool:
         """Fallen: torso CoM below ``height_ratio`` × its height at `reset`, or tilt >
         ``max_tilt`` [rad]."""
-        return (
-            self.torso_height() < height_ratio * self.initial_torso_height
-            or self.torso_tilt() > max_tilt
-        )
+        return (self._torso_xipos.item(2) < height_ratio * self.initial_torso_height
+                or math.acos(min(1.0, max(-1.0, self._torso_xmat.item(8)))) > max_tilt)
 
     def render(self, renderer: mujoco.Renderer, camera: str | int = "track") -> np.ndarray:
         """One RGB frame (height, width, 3) of the current state from ``camera``."""
