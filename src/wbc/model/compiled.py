@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from wbc.kernels import helper
 from wbc.kernels import njit as _njit
 
 __all__ = ["copy_q", "log3", "orientation_error", "reference_com", "reference_frame",
@@ -23,7 +24,7 @@ _EPS = float(np.finfo(float).eps)
 _PREC2 = _EPS ** (1.0 / 3.0)  # Pinocchio's TaylorSeriesExpansion<double>::precision<2>()
 
 
-@_njit
+@helper
 def _theta_axis(i0, val, R, axis):
     """Pinocchio's ``internal::compute_theta_axis`` (the θ ≈ π branch of log3)."""
     i1 = (i0 + 1) % 3
@@ -115,7 +116,7 @@ def orientation_error(R, Rd, out):
 # ----- kinematics in the reference sole frame --------------------------------------------------
 
 
-@_njit
+@helper
 def reference_com(Jall, Jcom_w, com_w, R_ref, p_ref, mask_ref, com, Jcom):
     """CoM and its Jacobian relative to the reference sole, in its axes.
 

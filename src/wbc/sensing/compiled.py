@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from wbc.kernels import njit
+from wbc.kernels import helper, njit
 
 __all__ = ["FORCE_PARAMS", "FORCE_SLOTS", "copy_finite", "echo_lag", "force_quiet", "imu_up",
            "limit_cycle_track"]
@@ -55,7 +55,7 @@ def echo_lag(sent, head, k, echo, tol):
     return -1
 
 
-@njit
+@helper
 def _track(slow, ms, i, x, a, b):
     if not math.isfinite(x):
         return
@@ -69,7 +69,7 @@ def _track(slow, ms, i, x, a, b):
     ms[i] += b * (fast * fast - ms[i])
 
 
-@njit
+@helper
 def _drop(slow, ms, i, b):
     slow[i] = math.nan
     ms[i] -= b * ms[i]
