@@ -90,6 +90,15 @@ def njit_sums(fn):
     return numba.njit(cache=True, error_model="numpy", fastmath=set(SUMS))(fn)
 
 
+def njit_inline(fn):
+    """``njit``, and inlined into each compiled caller (numba IR, ``inline="always"``, with
+    the caller's flags): no compiled function of its own for a caller to link, which numba
+    would optimise and emit again in each of them. Called from Python, a kernel like any other."""
+    if not HAVE_NUMBA:
+        return fn
+    return numba.njit(cache=True, error_model="numpy", inline="always")(fn)
+
+
 def helper(fn=None, *, sums: bool = False):
     """A helper of the kernels, compiled only into the kernels that call it (numba's
     ``register_jitable``; with the `SUMS` flags if ``sums``): no compiled function of its own

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from wbc.kernels import helper
+from wbc.kernels import helper, njit_inline
 from wbc.kernels import njit as _njit
 
 __all__ = ["copy_q", "log3", "orientation_error", "reference_com", "reference_frame",
@@ -43,7 +43,7 @@ def _theta_axis(i0, val, R, axis):
     return angle
 
 
-@_njit
+@njit_inline
 def log3(R, out):
     """``out = log(R)^∨`` (3,): a port of Pinocchio's ``log3`` (renormalised R, Taylor series
     near θ = 0, the axis from the symmetric part near θ = π)."""
@@ -100,7 +100,7 @@ def log3(R, out):
     out[2] = theta * axis[2]
 
 
-@_njit
+@njit_inline
 def orientation_error(R, Rd, out):
     """``out = R log(Rᵀ R_d)^∨``, like ``wbc.model.so3.orientation_error``."""
     M = np.empty((3, 3))

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from wbc.kernels import helper, njit
+from wbc.kernels import helper, njit, njit_inline
 from wbc.solver.rank import pinv_t_deficient
 
 __all__ = ["ACTIVATION_MIN", "RANGE_TOL", "fade_activation", "fade_finish", "solve_levels",
@@ -397,7 +397,7 @@ def solve_identity(e, r, Jt_all, Jpt_all, dq, work):
     return 0
 
 
-@njit
+@njit_inline
 def solve_stack(J, e, offsets, e_id, has_identity, state, rows, damping, threshold, rank_tol,
                 in_range, q, lower, upper, lock):
     """Solve a stack (Δq into ``state[:n]``); returns (status, joints held).
