@@ -35,7 +35,6 @@ import numpy as np
 
 try:  # numba is a runtime dependency, but the package stays usable without it
     import numba
-    import numba.extending
 
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - exercised only where numba is absent
@@ -77,41 +76,6 @@ def _njit(fn):
 
 njit = _njit
 """Compile a kernel (cached on disk, NumPy's error model); the plain function without numba."""
-
-SUMS = ("reassoc", "contract")
-"""The solver's ``fastmath`` flags: sums re-associated (vectorised dot products), no NaN/inf
-assumptions (`wbc.solver.compiled`)."""
-
-
-def njit_sums(fn):
-    """``njit`` with the `SUMS` flags."""
-    if not HAVE_NUMBA:
-        return fn
-    return numba.njit(cache=True, error_model="numpy", fastmath=set(SUMS))(fn)
-
-
-def njit_inline(fn):
-    """``njit``, and inlined into each compiled caller (numba IR, ``inline="always"``, with
-    the caller's flags): no compiled function of its own for a caller to link, which numba
-    would optimise and emit again in each of them. Called from Python, a kernel like any other."""
-    if not HAVE_NUMBA:
-        return fn
-    return numba.njit(cache=True, error_model="numpy", inline="always")(fn)
-
-
-def helper(fn=None, *, sums: bool = False):
-    """A helper of the kernels, compiled only into the kernels that call it (numba's
-    ``register_jitable``; with the `SUMS` flags if ``sums``): no compiled function of its own
-    with a Python wrapper, and one compile for an integer argument, not one per literal value
-    the callers pass (as a ``njit`` callee). Called from Python, the plain function."""
-    if fn is None:
-        return lambda f: helper(f, sums=sums)
-    if not HAVE_NUMBA:
-        return fn
-    options = {"error_model": "numpy"}
-    if sums:
-        options["fastmath"] = set(SUMS)
-    return numba.extending.register_jitable(**options)(fn)
 
 
 # ----- shared helpers ------------------------------------------------------------------------
@@ -158,7 +122,7 @@ def lowpass_derivative(x, y, tmp, prev, d, alpha, inv_dt):
 # ----- the ZMP estimator -----------------------------------------------------------------------
 
 
-@helper
+@_njit
 def _zmp_foot(f, pos, neg_tol, limit, min_load, out, o):
     """One foot of ``ZmpEstimator._foot``: out[o:o+3] = ZMP x, y, W. Returns 1 valid, 0
     unloaded, −1 when a reading needs the fault analysis (the caller's Python path)."""

@@ -88,7 +88,7 @@ if kernels.HAVE_NUMBA:
 
         return types.voidptr(types.int64), codegen
 
-    @kernels.helper  # compiled once for an int64 k, not once per literal k
+    @njit
     def _view(packed, k):
         """The float64 array number ``k`` of ``packed`` ([address, size] pairs)."""
         return carray(_voidptr(packed[2 * k]), packed[2 * k + 1], np.float64)

@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 
-from wbc.kernels import helper, njit_inline
 from wbc.kernels import njit as _njit
 
 __all__ = ["copy_q", "log3", "orientation_error", "reference_com", "reference_frame",
@@ -24,7 +23,7 @@ _EPS = float(np.finfo(float).eps)
 _PREC2 = _EPS ** (1.0 / 3.0)  # Pinocchio's TaylorSeriesExpansion<double>::precision<2>()
 
 
-@helper
+@_njit
 def _theta_axis(i0, val, R, axis):
     """Pinocchio's ``internal::compute_theta_axis`` (the θ ≈ π branch of log3)."""
     i1 = (i0 + 1) % 3
@@ -43,7 +42,7 @@ def _theta_axis(i0, val, R, axis):
     return angle
 
 
-@njit_inline
+@_njit
 def log3(R, out):
     """``out = log(R)^∨`` (3,): a port of Pinocchio's ``log3`` (renormalised R, Taylor series
     near θ = 0, the axis from the symmetric part near θ = π)."""
@@ -100,7 +99,7 @@ def log3(R, out):
     out[2] = theta * axis[2]
 
 
-@njit_inline
+@_njit
 def orientation_error(R, Rd, out):
     """``out = R log(Rᵀ R_d)^∨``, like ``wbc.model.so3.orientation_error``."""
     M = np.empty((3, 3))
@@ -116,7 +115,7 @@ def orientation_error(R, Rd, out):
 # ----- kinematics in the reference sole frame --------------------------------------------------
 
 
-@helper
+@_njit
 def reference_com(Jall, Jcom_w, com_w, R_ref, p_ref, mask_ref, com, Jcom):
     """CoM and its Jacobian relative to the reference sole, in its axes.
 

@@ -114,7 +114,7 @@ def compile_notice() -> str | None:
     """The line to print before a run that will compile the kernels first, else None."""
     if kernels_cached():
         return None
-    return ("compiling the numba kernels (first run on this machine: about 30 s on 2 cores; "
+    return ("compiling the numba kernels (first run on this machine: about 40 s on 2 cores; "
             "cached for the next runs)...")
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-from wbc.kernels import fall_geometry, helper, njit, polygon_outside
+from wbc.kernels import fall_geometry, njit, polygon_outside
 
 __all__ = ["FORCE_PARAMS", "FORCE_SLOTS", "copy_finite", "echo_lag", "force_quiet", "imu_up",
            "limit_cycle_track", "support_check"]
@@ -56,7 +56,7 @@ def echo_lag(sent, head, k, echo, tol):
     return -1
 
 
-@helper
+@njit
 def _track(slow, ms, i, x, a, b):
     if not math.isfinite(x):
         return
@@ -70,7 +70,7 @@ def _track(slow, ms, i, x, a, b):
     ms[i] += b * (fast * fast - ms[i])
 
 
-@helper
+@njit
 def _drop(slow, ms, i, b):
     slow[i] = math.nan
     ms[i] -= b * ms[i]

@@ -31,8 +31,19 @@ import math
 
 import numpy as np
 
-from wbc.kernels import helper, njit, njit_inline
+from wbc import kernels
+from wbc.kernels import njit
 from wbc.solver.rank import pinv_t_deficient
+
+if kernels.HAVE_NUMBA:
+    import numba
+
+    def _njit_sums(fn):
+        """``njit`` with sums re-associated (vectorised dot products), no NaN/inf assumptions."""
+        return numba.njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract"})(fn)
+
+else:  # pragma: no cover - exercised only where numba is absent
+    _njit_sums = njit
 
 __all__ = ["ACTIVATION_MIN", "RANGE_TOL", "fade_activation", "fade_finish", "solve_levels",
            "solve_stack"]
@@ -59,7 +70,7 @@ _SAFE_LO = 1e-100
 _SAFE_HI = 1e100
 
 
-@helper(sums=True)
+@njit
 def _jacobi_eigenvectors(A, V):
     """Eigenvectors (columns of V) of the small symmetric matrix A (destroyed): cyclic Jacobi.
 
@@ -119,7 +130,7 @@ _COND2 = 1e-4
 stays ≈ 1e-11 relative, as accurate as the eigen path needs to be."""
 
 
-@helper(sums=True)
+@_njit_sums
 def _pinv_t_cholesky(Jt, damping, threshold, tol, Jpt, G, L):
     """(J̃⁺)ᵀ = G⁻¹ J̃ into Jpt when every singular value of J̃ is certainly outside the damping
     zone and the rank tolerances (then each weight is exactly 1/σ²) and J̃ is well
@@ -169,7 +180,7 @@ def _pinv_t_cholesky(Jt, damping, threshold, tol, Jpt, G, L):
     return True
 
 
-@helper(sums=True)
+@njit
 def _combine(U, G, W, out):
     """out = U diag(G[:, 0]) W (m, n): a pseudo-inverse (transposed) from its weights."""
     m, n = out.shape
@@ -188,7 +199,7 @@ def _combine(U, G, W, out):
                 out[j, k] += uw * W[i, k]
 
 
-@helper(sums=True)
+@_njit_sums
 def _pinv_t(Jt, damping, threshold, tol, Jpt, Jpd, G, U, W):
     """(J̃^†)ᵀ, exact, into Jpt (m, n) and (J̃⁺)ᵀ, damped, into Jpd for a finite, non-extreme
     J̃ (m, n): ``pseudoinverse._pinv_pair_t`` with c = 1 (through Cholesky when no direction
@@ -260,7 +271,7 @@ def _pinv_t(Jt, damping, threshold, tol, Jpt, Jpd, G, U, W):
     return True
 
 
-@helper(sums=True)
+@njit
 def _unit_column(J, i):
     """The column of the one non-zero entry of row i of a selection matrix."""
     for k in range(J.shape[1]):
@@ -269,7 +280,7 @@ def _unit_column(J, i):
     return 0
 
 
-@helper(sums=True)
+@_njit_sums
 def solve_level(J, e, r, Jt_all, Jpt_all, dq, damping, threshold, rank_tol, work):
     """One task level of ``RecursiveSolver`` (rows r..r+m of the stacked buffers).
 
@@ -369,7 +380,7 @@ def solve_level(J, e, r, Jt_all, Jpt_all, dq, damping, threshold, rank_tol, work
     return 0
 
 
-@helper(sums=True)
+@_njit_sums
 def solve_identity(e, r, Jt_all, Jpt_all, dq, work):
     """The joint-space (identity) last level: Δq += P (e − Δq), P v = v − J̃⁺ᵀ-stack (J̃ v)."""
     n = dq.shape[0]
@@ -397,7 +408,7 @@ def solve_identity(e, r, Jt_all, Jpt_all, dq, work):
     return 0
 
 
-@njit_inline
+@njit
 def solve_stack(J, e, offsets, e_id, has_identity, state, rows, damping, threshold, rank_tol,
                 in_range, q, lower, upper, lock):
     """Solve a stack (Δq into ``state[:n]``); returns (status, joints held).

@@ -11,12 +11,20 @@ from __future__ import annotations
 
 import math
 
-from wbc.kernels import njit_sums
+from wbc import kernels
+from wbc.kernels import njit
+
+if kernels.HAVE_NUMBA:
+    import numba
+
+    _njit_sums = numba.njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract"})
+else:  # pragma: no cover - exercised only where numba is absent
+    _njit_sums = njit
 
 __all__ = ["pinv_t_deficient"]
 
 
-@njit_sums
+@_njit_sums
 def pinv_t_deficient(Jt, damping, threshold, tol, cond2, Jpt, Jpd, G, U, W):
     """(J̃⁺)ᵀ into Jpt for a rank-deficient J̃ (m, n) whose singular values are either
     certainly zero or certainly outside the damping zone and the rank tolerance, without the
