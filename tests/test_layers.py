@@ -13,6 +13,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "wbc"
 
 #: layer of each top-level part of wbc (a part imports only parts of a lower layer, or itself)
 LAYERS = {
+    "kernel_cache": -1,
     "exceptions": 0, "plots": 0, "kernels": 0,
     "validation": 1, "interface": 1,
     "model": 2, "solver": 2, "sensing": 2,

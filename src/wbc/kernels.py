@@ -33,6 +33,8 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from wbc.kernel_cache import invalidate_stale
+
 try:  # numba is a runtime dependency, but the package stays usable without it
     import numba
 
@@ -43,6 +45,9 @@ except ImportError:  # pragma: no cover - exercised only where numba is absent
 
 ENABLED: bool = HAVE_NUMBA and os.environ.get("WBC_NO_JIT", "") in ("", "0")
 """True when the compiled kernels are used by default."""
+
+if HAVE_NUMBA:  # before any kernel is loaded: no cached caller outlives a changed callee
+    invalidate_stale(numba.__version__)
 
 __all__ = ["ENABLED", "HAVE_NUMBA", "disabled", "resolve"]
 

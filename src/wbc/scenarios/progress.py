@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -66,35 +65,19 @@ def kernels_cached() -> bool:
     (``wbc/__pycache__/kernels.*.nbi``, or numba's other cache folders); False when the next
     run compiles them (25–30 s on a 2-core machine)."""
     from wbc import kernels
+    from wbc.kernel_cache import cache_folders
 
     if not kernels.ENABLED:
         return True  # the NumPy path compiles nothing
     source = Path(kernels.__file__)
     stamp = source.stat().st_mtime
-    for folder in _cache_folders(source):
+    for folder in cache_folders(source):
         index = list(folder.glob("kernels.*.nbi")) if folder.is_dir() else []
         # any index newer than the source: numba has compiled this version (the index files
         # of kernels removed since stay behind with older stamps)
         if index and any(f.stat().st_mtime >= stamp for f in index):
             return True
     return False
-
-
-def _cache_folders(source: Path) -> list[Path]:
-    """Where numba caches the functions of ``source``, in numba's order: only under
-    ``NUMBA_CACHE_DIR`` when it is set (numba's first locator), else beside the source, else
-    the user's cache folder (numba's own sub-folder naming)."""
-    try:
-        from numba.core.caching import _CacheLocator
-        from numba.misc.appdirs import AppDirs
-    except ImportError:
-        return [source.parent / "__pycache__"]
-    sub = _CacheLocator.get_suitable_cache_subpath(str(source))
-    user = os.environ.get("NUMBA_CACHE_DIR")
-    if user:
-        return [Path(user) / sub]
-    root = AppDirs(appname="numba", appauthor=False).user_cache_dir
-    return [source.parent / "__pycache__", Path(root) / sub]
 
 
 _announced = False
