@@ -28,9 +28,11 @@ def _forbid_kernels(monkeypatch) -> list[str]:
     """Replace every compiled kernel the tick can reach by one that records its name and
     raises; returns the list of names called."""
     from wbc.controller import compiled as controller_compiled
+    from wbc.sensing import compiled as sensing_compiled
 
     called: list[str] = []
-    for module in (kernels, model_compiled, task_compiled, solver_compiled, controller_compiled):
+    for module in (kernels, model_compiled, task_compiled, solver_compiled, controller_compiled,
+                   sensing_compiled):
         for name, fn in list(vars(module).items()):
             if hasattr(fn, "py_func") and hasattr(fn, "signatures"):  # a numba dispatcher
 

@@ -39,6 +39,7 @@ from wbc.exceptions import (
     WbcError,
 )
 from wbc.model import Kinematics
+from wbc.sensing import compiled as sensing_kernels
 from wbc.solver import StackLevel, solve_recursive
 from wbc.tasks import ComTask, FrameTask, JointLimitTask, PostureTask, RelativeFootPoseTask, TickContext
 
@@ -800,7 +801,7 @@ def test_jit_false_is_chosen_once_for_the_solver_and_the_zmp_estimate(robot, mon
     assert not (ctrl.solver.jit or ctrl.zmp_estimator.jit or ctrl.kin.jit)
     for name in ("solve_stack", "solve_levels"):
         monkeypatch.setattr(compiled, name, fail)
-    monkeypatch.setattr(kernels, "zmp_estimate", fail)
+    monkeypatch.setattr(sensing_kernels, "zmp_estimate", fail)
     q = robot.posture()
     forces = {"left": np.full(4, 10.0), "right": np.full(4, 12.0)}
     for k in range(3):

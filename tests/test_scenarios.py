@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from wbc import kernels
+from wbc.controller import compiled as controller_kernels
 from wbc.scenarios import Push, Scenario, ScenarioError, run_scenario
 from wbc.scenarios.log import read_csv
 from wbc.sim.faults import Fault
@@ -138,7 +139,7 @@ def test_encoder_quantisation_does_not_shake_the_standing_robot():
 
 @pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed")
 def test_the_runners_compiled_command_check_matches_numpy(robot):
-    """``kernels.command_check`` (the runner's per-tick check) flags exactly what the NumPy
+    """``controller_kernels.command_check`` (the runner's per-tick check) flags exactly what the NumPy
     expressions flag: NaN/inf, a joint past its range, a step faster than the joint speed."""
     rng = np.random.default_rng(4)
     lower, upper = robot.lower, robot.upper
@@ -154,7 +155,7 @@ def test_the_runners_compiled_command_check_matches_numpy(robot):
         bad = bool(np.any(q < lower - 1e-12) or np.any(q > upper + 1e-12)
                    or np.any(np.abs(q - prev) > max_step + 1e-12))
         out = prev.copy()
-        assert kernels.command_check(q, out, lower, upper, max_step, 1e-12) == (finite, bad)
+        assert controller_kernels.command_check(q, out, lower, upper, max_step, 1e-12) == (finite, bad)
         assert np.array_equal(out, q, equal_nan=True)
 
 

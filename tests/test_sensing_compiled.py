@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from wbc import kernels
+from wbc.sensing import compiled as sensing_kernels
 from wbc.sensing.faultlog import FaultLog
 from wbc.sensing.latency import LatencyMonitor
 from wbc.sensing.limit_cycle import LimitCycleMonitor
@@ -221,7 +222,7 @@ def test_support_check_matches_the_separate_kernels_bit_for_bit() -> None:
                             np.zeros(3), R_ref_frame, p, J)
         else:
             R_ref_frame[:] = R_f
-        _, _, g2, x, y, left, right = kernels.fall_geometry(
+        _, _, g2, x, y, left, right = sensing_kernels.fall_geometry(
             R_ref_frame, *u, com, R_l, p_l, R_r, p_r, corners, 0.02)
         R = np.empty((3, 3))
         code, x2, y2, l2, r2, outside = support_check(
@@ -233,7 +234,7 @@ def test_support_check_matches_the_separate_kernels_bit_for_bit() -> None:
         assert (x2, y2, l2, r2) == (x, y, left, right)
         down = (left, right) if (left or right) else (True, True)
         if edges.shape[0] and down == key:
-            assert code == 2 and outside == kernels.polygon_outside(edges, x, y)
+            assert code == 2 and outside == sensing_kernels.polygon_outside(edges, x, y)
         else:
             assert code == 1
         seen.add(code)

@@ -18,6 +18,7 @@ from wbc.controller import (
     ZmpRegulator,
     make_regulator,
 )
+from wbc.controller import compiled as controller_kernels
 from wbc.controller.zmp_regulation import DESIGN_DELAY_MARGIN
 from wbc.exceptions import InvalidGain
 from wbc.sensing import HOAP3_SENSOR_XY, ZmpEstimator, ZmpMeasurement, lowpass_alpha
@@ -301,7 +302,7 @@ def test_compiled_update_matches_the_numpy_path(make, encoder_noise):
         ref = make()
     calls = []
     name = "delay_robust_damping_update" if isinstance(fast, DelayRobustDamping) else "paper_pd_update"
-    real = getattr(kernels, name)
+    real = getattr(controller_kernels, name)
 
     def spy(*args):
         calls.append(1)
@@ -312,11 +313,11 @@ def test_compiled_update_matches_the_numpy_path(make, encoder_noise):
         if k == 1700:
             fast.reset()
             ref.reset()
-        setattr(kernels, name, spy)
+        setattr(controller_kernels, name, spy)
         try:
             a = fast.update(zmp, com, DT).copy()
         finally:
-            setattr(kernels, name, real)
+            setattr(controller_kernels, name, real)
         with kernels.disabled():
             b = ref.update(zmp, com, DT).copy()
         worst = max(worst, float(np.abs(a - b).max()))

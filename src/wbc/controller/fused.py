@@ -36,10 +36,12 @@ import numpy as np
 
 from wbc import kernels
 from wbc.controller import compiled
+from wbc.controller import compiled as controller_kernels
 from wbc.controller.references import TIME_ONLY
 from wbc.controller.zmp_regulation import DelayRobustDamping
 from wbc.kernels import njit
 from wbc.model import compiled as model_compiled
+from wbc.sensing import compiled as sensing_kernels
 from wbc.sensing.zmp import ZmpEstimator
 from wbc.solver import compiled as solver_compiled
 from wbc.solver.recursive import RecursiveSolver, StackLevel, solve_in_range
@@ -111,7 +113,7 @@ def paper_tick(ref, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, zm
     Returns (status, ZMP code, joints held, joints clamped, speed scale):
 
     - status 3: the foot forces ``fl``, ``fr`` need the estimator's fault analysis
-      (``kernels.zmp_estimate`` returned −1, its buffer ``zmp_buf`` written); nothing else
+      (``sensing_kernels.zmp_estimate`` returned −1, its buffer ``zmp_buf`` written); nothing else
       but the kinematics.
     - status 2: the CoM reference ``pos``, ``vel`` (copied into ``desired``, ``velocity``
       if ``copy``) is not finite; nothing but the kinematics and the ZMP estimate written.
@@ -155,7 +157,7 @@ def paper_tick(ref, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, zm
         o = 3 + 3 * n
         R_l = kin_buf[o : o + 9].reshape((3, 3))
         R_r = kin_buf[o + 12 + 6 * n : o + 21 + 6 * n].reshape((3, 3))
-        code = kernels.zmp_estimate(fl, fr, pos_l, pos_r, R_l, R_r, neg_tol, f_limit, min_load,
+        code = sensing_kernels.zmp_estimate(fl, fr, pos_l, pos_r, R_l, R_r, neg_tol, f_limit, min_load,
                                     zmp_buf)
         if code < 0:
             return 3, code, 0, 0, 1.0
@@ -182,7 +184,7 @@ def paper_tick(ref, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, zm
     if not started:
         reg_s[4] = relative[0]
         reg_s[5] = relative[1]
-    kernels.delay_robust_damping_update(relative, err, zmp_valid, dt, reg_p, reg_s)
+    controller_kernels.delay_robust_damping_update(relative, err, zmp_valid, dt, reg_p, reg_s)
     for i in range(2):  # RegulatorGate.update
         gate_out[i] = reg_s[i] * gate_scale
     task_compiled.com_task(desired, com, gate_out, True, com_gain, velocity, com_dt,

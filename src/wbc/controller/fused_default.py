@@ -13,7 +13,7 @@ posture error), the fade's activation (``solver.compiled.fade_activation``), the
 solve with the range lock (``solve_stack``), the fade's finish, the solver's direction, and
 the sag offsets with the command limits (``controller.compiled.sag_and_limits``, or
 ``apply_limits`` without sag; with the start fade of ``reset(q_command=...)``,
-``kernels.sag_model``, the fade, then ``apply_limits``, as
+``controller_kernels.sag_model``, the fade, then ``apply_limits``, as
 ``WholeBodyController._finish_jit``). The same kernels in the same order: the same values to
 the last bit (the weighting by the activation multiplies every column, which leaves a column
 of activation 1 and a zero column as they are, as the ordinary tick's choice of levels

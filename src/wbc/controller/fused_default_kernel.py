@@ -13,9 +13,11 @@ import numpy as np
 
 from wbc import kernels
 from wbc.controller import compiled
+from wbc.controller import compiled as controller_kernels
 from wbc.controller.fused import _view
 from wbc.kernels import njit
 from wbc.model import compiled as model_compiled
+from wbc.sensing import compiled as sensing_kernels
 from wbc.solver import compiled as solver_compiled
 from wbc.tasks import compiled as task_compiled
 
@@ -92,7 +94,7 @@ def default_tick(ref, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, 
         o = 3 + 3 * n
         R_l = kin_buf[o : o + 9].reshape((3, 3))
         R_r = kin_buf[o + 12 + 6 * n : o + 21 + 6 * n].reshape((3, 3))
-        code = kernels.zmp_estimate(fl, fr, pos_l, pos_r, R_l, R_r, neg_tol, f_limit, min_load,
+        code = sensing_kernels.zmp_estimate(fl, fr, pos_l, pos_r, R_l, R_r, neg_tol, f_limit, min_load,
                                     zmp_buf)
         if code < 0:
             return 3, code, 0, 0, 1.0, 0.5
@@ -131,7 +133,7 @@ def default_tick(ref, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, 
     if not started:
         reg_s[4] = relative[0]
         reg_s[5] = relative[1]
-    kernels.delay_robust_damping_update(relative, err, zmp_valid, dt, reg_p, reg_s)
+    controller_kernels.delay_robust_damping_update(relative, err, zmp_valid, dt, reg_p, reg_s)
     for i in range(2):
         gate_out[i] = reg_s[i] * gate_scale
     task_compiled.com_task(desired, com, gate_out, True, com_gain, velocity, com_dt,
@@ -250,7 +252,7 @@ def default_tick(ref, kinematics, estimate, fl, fr, neg_tol, f_limit, min_load, 
         alpha = 0.5
         if sag:
             offset = _view(packed, 30)
-            alpha = kernels.sag_model(
+            alpha = controller_kernels.sag_model(
                 J_w, Jcom_w, com_w, R_ref, p_wl, p_wr, _view(packed, 27).reshape((2, n)),
                 sag_weight, _view(packed, 28), sag_max, _view(packed, 29), offset,
                 _view(packed, 31), fixed_alpha, fixed_weight, _view(packed, 32))

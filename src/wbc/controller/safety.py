@@ -48,6 +48,7 @@ from wbc.controller.controller import WholeBodyController
 from wbc.exceptions import SafetyConfigError, WbcError
 from wbc.interface import RobotState
 from wbc.model.robot import SIDES
+from wbc.sensing import compiled as sensing_kernels
 from wbc.sensing.compiled import copy_finite, imu_up, support_check
 from wbc.sensing.limit_cycle import LimitCycleMonitor
 from wbc.sensing.plausibility import (
@@ -148,7 +149,7 @@ def _outside(hull: np.ndarray, x: float, y: float) -> float:
 
 def _edges(hull: np.ndarray) -> np.ndarray:
     """Rows ``(ax, ay, ex, ey, |e|)``: each edge of a polygon from its vertex ``a`` to the
-    next, as `_outside` walks them (for ``wbc.kernels.polygon_outside``)."""
+    next, as `_outside` walks them (for ``wbc.sensing.compiled.polygon_outside``)."""
     m = len(hull)
     out = np.zeros((m, 5))
     points = hull.tolist()  # Python floats: the same arithmetic, sooner than NumPy's scalars
@@ -172,7 +173,7 @@ class FallDetector:
     ``confirm`` [s]. Which soles are on the floor comes from the kinematics and the IMU alone
     (the soles whose lowest corner along gravity is within 2 cm of the lowest), never from the
     force sensors, which may be the faulty part. jit: the geometry in compiled calls
-    (``wbc.kernels.fall_geometry``, ``polygon_outside``; None: when numba is available), the
+    (``wbc.sensing.compiled.fall_geometry``, ``polygon_outside``; None: when numba is available), the
     same to rounding, and the IMU filter (``wbc.sensing.compiled.imu_up``), bit for bit.
     """
 
@@ -371,7 +372,7 @@ class FallDetector:
                 feet = (bool(left), bool(right))
             else:
                 feet = tuple(loaded() if callable(loaded) else loaded)
-            outside = kernels.polygon_outside(self._support_edges(kin, feet), x, y)
+            outside = sensing_kernels.polygon_outside(self._support_edges(kin, feet), x, y)
             self._key = feet if any(feet) else (True, True)
         self.com_outside = outside
         if self.com_outside > self.com_margin:

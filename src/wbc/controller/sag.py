@@ -30,7 +30,7 @@ with gravity along −z of the reference sole (the reference foot is flat on the
   (more load on the toes → more ankle torque → more load on the toes): in simulation it made
   things worse (docs/experiments.md).
 
-The model distribution also has a compiled path (``wbc.kernels.sag_model``, taken when the
+The model distribution also has a compiled path (``wbc.controller.compiled.sag_model``, taken when the
 kinematics are compiled, ``kin.jit``): the same torques in one call, straight from the joint and
 CoM Jacobians of the kinematics' own update, with no Pinocchio call of its own, because the
 generalized gravity of a floating base is ``g(q) = −M J_comᵀ g`` and a sole's
@@ -50,7 +50,7 @@ from collections.abc import Mapping
 import numpy as np
 import pinocchio as pin
 
-from wbc import kernels
+from wbc.controller import compiled as controller_kernels
 from wbc.exceptions import InvalidGain
 from wbc.model.kinematics import Kinematics, support_mask
 from wbc.model.robot import SIDES, RobotModel
@@ -142,7 +142,7 @@ class SagCompensation:
         return self._views
 
     def compiled_args(self, kin: Kinematics) -> tuple | None:
-        """The arguments of ``kernels.sag_model`` for ``kin`` (already updated) when `update`
+        """The arguments of ``controller_kernels.sag_model`` for ``kin`` (already updated) when `update`
         takes that compiled call (compiled kinematics, ``forces="model"``), else None: for a
         caller that fuses it with its own kernel (`WholeBodyController`), which then sets
         ``alpha`` to what the kernel returns."""
@@ -195,7 +195,7 @@ class SagCompensation:
             J, Jcom, com, R_ref, p_l, p_r = self._compiled_views(kin)
             np.dot(R_ref, self.com_acceleration, out=self._accel_force)
             self._accel_force *= self.mass
-            self.alpha = kernels.sag_model(
+            self.alpha = controller_kernels.sag_model(
                 J, Jcom, com, R_ref, p_l, p_r, self._masks, self.weight, self.inv_stiffness,
                 self.max_offset, self.torque, self.offset, self.cop_shift, *self._blend(),
                 self._accel_force,

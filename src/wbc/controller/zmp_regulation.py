@@ -21,6 +21,7 @@ import inspect
 import numpy as np
 
 from wbc import kernels
+from wbc.controller import compiled as controller_kernels
 from wbc.exceptions import InvalidGain
 from wbc.sensing.filters import FilteredDerivative, LowPass, lowpass_alpha
 from wbc.sensing.zmp import ZmpMeasurement
@@ -53,7 +54,7 @@ class PaperPD(ZmpRegulator):
     kp [1], kd [s]: any sign (the sign that pulls the ZMP back is a finding of the simulation,
     see the README); ``error_cutoff_hz`` low-passes ε_ZMP, ``derivative_cutoff_hz`` its
     derivative. The filters' state lives in one array so that, once they are initialised,
-    ``update`` is one compiled call (``kernels.paper_pd_update``); the NumPy path is the
+    ``update`` is one compiled call (``controller_kernels.paper_pd_update``); the NumPy path is the
     reference. ``jit``: that compiled update (None: when numba is available), chosen here once
     (setting ``jit`` later sets its filter's too).
     """
@@ -112,7 +113,7 @@ class PaperPD(ZmpRegulator):
     def update(self, zmp: ZmpMeasurement | None, com: np.ndarray, dt: float) -> np.ndarray:
         valid = zmp is not None and zmp.valid
         if self._ready and self._jit:  # the same arithmetic in one compiled call
-            kernels.paper_pd_update(zmp.error if valid else _ZERO2, self._params, self._state)
+            controller_kernels.paper_pd_update(zmp.error if valid else _ZERO2, self._params, self._state)
             return self.output
         filtered = self._error.update(zmp.error if valid else _ZERO2)
         derivative = self._derivative.update(filtered)
@@ -171,7 +172,7 @@ class DelayRobustDamping(ZmpRegulator):
     rocked at 28 Hz, as the identified loop predicts.
     ``delay_margin`` [ticks]: what the safety supervisor reads (it fades the regulator out
     only beyond the nominal delay plus this). ``jit``: the update in one compiled call
-    (``kernels.delay_robust_damping_update``; None: when numba is available), chosen here once.
+    (``controller_kernels.delay_robust_damping_update``; None: when numba is available), chosen here once.
     """
 
     delay_margin = DESIGN_DELAY_MARGIN
@@ -224,7 +225,7 @@ class DelayRobustDamping(ZmpRegulator):
             s[_LP] = com[:2]
             self._started = True
         if self.jit:
-            kernels.delay_robust_damping_update(com, error, valid, dt, p, s)
+            controller_kernels.delay_robust_damping_update(com, error, valid, dt, p, s)
             return self.output
         lp, vel, ell = s[_LP], s[_VEL], s[_ELL]
         previous = lp.copy()

@@ -15,7 +15,8 @@ from functools import cache
 
 import numpy as np
 
-from wbc.kernels import HAVE_NUMBA, command_check, njit
+from wbc.controller.compiled import command_check
+from wbc.kernels import HAVE_NUMBA, njit
 
 __all__ = ["PAIRWISE_FROM", "REC_COLUMNS", "norm_mode", "positive_sum", "record_tick"]
 
@@ -72,7 +73,7 @@ def _norm(x, i0, i1, fused):
 def record_tick(rec, k, t, tick_us, ctrl_us, q_ref, cmd, tol, com_e, feet_e, has_zmp, ze, zl, zr,
                 valid, left_valid, right_valid, fused):
     """Row ``k`` of the run's record ``rec`` (`REC_COLUMNS`) and the command check
-    (`wbc.kernels.command_check` with ``cmd``'s rows: lower, upper, max step, the previous
+    (`wbc.controller.compiled.command_check` with ``cmd``'s rows: lower, upper, max step, the previous
     command, which becomes ``q_ref``). ``has_zmp`` False: no ZMP measurement (its columns stay
     as they are). Returns ``(finite, bad, com_err, feet_pos_err, feet_ori_err)``."""
     finite, bad = command_check(q_ref, cmd[3], cmd[0], cmd[1], cmd[2], tol)

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from wbc import kernels
+from wbc.controller import compiled as controller_kernels
 from wbc.controller.safety import SafetySupervisor
 from wbc.scenarios import metrics
 from wbc.scenarios.compiled import PAIRWISE_FROM, REC_COLUMNS, norm_mode, positive_sum, record_tick
@@ -153,7 +154,8 @@ def run_scenario(
             r[0], r[1], r[2] = t, tick, supervisor.last_controller_s * 1e6
             q_prev = cmd[3]
             if compiled:  # the same checks, and q_prev[:] = q_ref, in one compiled call
-                finite, bad = kernels.command_check(q_ref, q_prev, lower, upper, max_step, check_tol)
+                finite, bad = controller_kernels.command_check(q_ref, q_prev, lower, upper,
+                                                               max_step, check_tol)
             else:
                 finite = bool(np.all(np.isfinite(q_ref)))
                 bad = bool(np.any(q_ref < lower - check_tol) or np.any(q_ref > upper + check_tol)

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import math
 
-from wbc.kernels import fall_geometry, njit, polygon_outside
+import numpy as np
+
+from wbc.kernels import njit
 
 __all__ = ["FORCE_PARAMS", "FORCE_SLOTS", "copy_finite", "echo_lag", "force_quiet", "imu_up",
            "limit_cycle_track", "support_check"]
@@ -229,8 +231,8 @@ def support_check(R, rotate, R_f, R_ref, u0, u1, u2, com, R_l, p_l, R_r, p_r, co
                   key_l, key_r):
     """The support check of `FallDetector.update` in one call: the IMU's rotation ``R`` in the
     reference sole frame (``rotate``: ``R_refᵀ R_f``, as `wbc.model.compiled.reference_frame`
-    computes it; else ``R_f`` itself), `wbc.kernels.fall_geometry`, and
-    `wbc.kernels.polygon_outside` on ``edges`` when the soles found down are the ``key``
+    computes it; else ``R_f`` itself), `wbc.sensing.compiled.fall_geometry`, and
+    `wbc.sensing.compiled.polygon_outside` on ``edges`` when the soles found down are the ``key``
     those edges belong to (both when neither is down). Returns ``(code, x, y, left, right,
     outside)``: code 0 the sole plane too steep (nothing else computed), 1 ``outside`` not
     computed (another key: the caller takes its edges), 2 computed."""
@@ -248,3 +250,206 @@ def support_check(R, rotate, R_f, R_ref, u0, u1, u2, com, R_l, p_l, R_r, p_r, co
     if edges.shape[0] == 0 or kl != key_l or kr != key_r:
         return 1, x, y, left, right, 0.0
     return 2, x, y, left, right, polygon_outside(edges, x, y)
+
+
+@njit
+def lowpass_derivative(x, y, tmp, prev, d, alpha, inv_dt):
+    """One step of ``FilteredDerivative`` (initialised): ``prev = y``,
+    ``y += α (x − y)``, ``d = (y − prev) / dt``."""
+    for i in range(x.shape[0]):
+        prev[i] = y[i]
+        tmp[i] = x[i] - y[i]
+        tmp[i] *= alpha
+        y[i] += tmp[i]
+        d[i] = y[i] - prev[i]
+        d[i] *= inv_dt
+
+
+
+@njit
+def _zmp_foot(f, pos, neg_tol, limit, min_load, out, o):
+    """One foot of ``ZmpEstimator._foot``: out[o:o+3] = ZMP x, y, W. Returns 1 valid, 0
+    unloaded, −1 when a reading needs the fault analysis (the caller's Python path)."""
+    k = f.shape[0]
+    total = 0.0
+    lo = math.inf
+    hi = -math.inf
+    for i in range(k):
+        v = f[i]
+        total += v
+        lo = min(lo, v)
+        hi = max(hi, v)
+    if not (math.isfinite(total) and lo >= -neg_tol and hi <= limit):
+        return -1
+    w = 0.0
+    sx = 0.0
+    sy = 0.0
+    for i in range(k):
+        v = f[i]
+        if not v > 0.0:
+            v = 0.0
+        w += v
+        sx += v * pos[i, 0]
+        sy += v * pos[i, 1]
+    out[o + 2] = w
+    if not w >= min_load:
+        out[o] = 0.0
+        out[o + 1] = 0.0
+        return 0
+    out[o] = sx / w
+    out[o + 1] = sy / w
+    return 1
+
+
+
+@njit
+def zmp_estimate(fl, fr, pos_l, pos_r, R_l, R_r, neg_tol, limit, min_load, out):
+    """``ZmpEstimator.update`` for fault-free readings and finite rotations.
+
+    out = [x_L, y_L, W_L, x_R, y_R, W_R, α, ε_x, ε_y]; returns valid_L + 2 valid_R, or −1
+    when the caller must take its Python path (a faulty reading, a non-finite rotation).
+    """
+    if not math.isfinite(R_l[0, 0] + R_l[0, 1] + R_l[1, 0] + R_l[1, 1]):
+        return -1
+    if not math.isfinite(R_r[0, 0] + R_r[0, 1] + R_r[1, 0] + R_r[1, 1]):
+        return -1
+    o = np.int64(0)  # the offsets as int64, not literals: one compiled _zmp_foot
+    vl = _zmp_foot(fl, pos_l, neg_tol, limit, min_load, out, o)
+    if vl < 0:
+        return -1
+    vr = _zmp_foot(fr, pos_r, neg_tol, limit, min_load, out, o + 3)
+    if vr < 0:
+        return -1
+    wl = out[2]
+    wr = out[5]
+    if vl and vr:
+        alpha = 1.0 / (1.0 + wr / wl)
+    elif vl:
+        alpha = 1.0
+    elif vr:
+        alpha = 0.0
+    else:
+        alpha = 0.5
+    ex = 0.0
+    ey = 0.0
+    if vl:
+        x = -out[0]
+        y = -out[1]
+        ex += alpha * (R_l[0, 0] * x + R_l[0, 1] * y)
+        ey += alpha * (R_l[1, 0] * x + R_l[1, 1] * y)
+    if vr:
+        x = -out[3]
+        y = -out[4]
+        ex += (1.0 - alpha) * (R_r[0, 0] * x + R_r[0, 1] * y)
+        ey += (1.0 - alpha) * (R_r[1, 0] * x + R_r[1, 1] * y)
+    out[6] = alpha
+    out[7] = ex
+    out[8] = ey
+    return vl + 2 * vr
+
+
+
+@njit
+def encoder_accept(q, accepted, band, ok, hist, h):
+    """``ok = |q − accepted| ≤ band`` (NaN: not ok); when every joint is ok, ``accepted = q``
+    and ``hist[h] = accepted``. Returns whether every joint was ok (`EncoderPlausibility`)."""
+    good = True
+    for i in range(q.shape[0]):
+        v = abs(q[i] - accepted[i]) <= band[i]
+        ok[i] = v
+        if not v:
+            good = False
+    if good:
+        for i in range(q.shape[0]):
+            accepted[i] = q[i]
+            hist[h, i] = q[i]
+    return good
+
+
+
+@njit
+def encoder_noise(hist, h, var, scale, step, since, margin, sigmas, band):
+    """One noise update of `EncoderPlausibility`: the EWMA ``var`` of the squared second
+    difference of the readings ``hist[h − 2..h]`` (step ``scale``), then the spike band
+    ``step · since + margin + sigmas √(var / 6)``; returns ``max(var)`` (NaN propagates)."""
+    h1 = (h + 2) % 3
+    h2 = (h + 1) % 3
+    for i in range(var.shape[0]):
+        x = hist[h, i] - hist[h1, i]
+        x -= hist[h1, i]
+        x += hist[h2, i]
+        x *= x
+        x -= var[i]
+        x *= scale
+        v = var[i] + x
+        var[i] = v
+        b = step[i] * since[i]
+        b += margin
+        b += sigmas * math.sqrt(v / 6.0)
+        band[i] = b
+    worst = var[0]
+    for i in range(1, var.shape[0]):
+        if worst != worst:
+            break
+        if var[i] > worst or var[i] != var[i]:
+            worst = var[i]
+    return worst
+
+
+
+@njit
+def lowpass_toward(y, x, a):
+    """``y += a · (x − y)`` in place (a first-order low-pass step)."""
+    for i in range(y.shape[0]):
+        y[i] += a * (x[i] - y[i])
+
+
+
+@njit
+def fall_geometry(R_imu, u0, u1, u2, com, R_l, p_l, R_r, p_r, corners, tol):
+    """The fall detector's geometry (`FallDetector.update`): ``g = R_imu up`` (up in the
+    reference sole frame), the CoM projected along it onto the sole plane, and which soles
+    are down (lowest corner along ``g`` within ``tol`` of the lowest of both). Returns
+    ``(g0, g1, g2, x, y, left_down, right_down)``; x, y and the feet only when g2 > 0.2."""
+    g0 = R_imu[0, 0] * u0 + R_imu[0, 1] * u1 + R_imu[0, 2] * u2
+    g1 = R_imu[1, 0] * u0 + R_imu[1, 1] * u1 + R_imu[1, 2] * u2
+    g2 = R_imu[2, 0] * u0 + R_imu[2, 1] * u1 + R_imu[2, 2] * u2
+    if not g2 > 0.2:
+        return g0, g1, g2, 0.0, 0.0, False, False
+    s = com[2] / g2
+    x = com[0] - s * g0
+    y = com[1] - s * g1
+    low_l = math.inf
+    low_r = math.inf
+    for k in range(corners.shape[0]):
+        cx, cy = corners[k, 0], corners[k, 1]
+        hl = ((cx * R_l[0, 0] + cy * R_l[0, 1] + p_l[0]) * g0
+              + (cx * R_l[1, 0] + cy * R_l[1, 1] + p_l[1]) * g1
+              + (cx * R_l[2, 0] + cy * R_l[2, 1] + p_l[2]) * g2)
+        hr = ((cx * R_r[0, 0] + cy * R_r[0, 1] + p_r[0]) * g0
+              + (cx * R_r[1, 0] + cy * R_r[1, 1] + p_r[1]) * g1
+              + (cx * R_r[2, 0] + cy * R_r[2, 1] + p_r[2]) * g2)
+        if hl < low_l:
+            low_l = hl
+        if hr < low_r:
+            low_r = hr
+    low = min(low_l, low_r)
+    return g0, g1, g2, x, y, low_l - low < tol, low_r - low < tol
+
+
+
+@njit
+def polygon_outside(edges, x, y):
+    """How far (x, y) lies outside a convex polygon given by its edges ``(ax, ay, ex, ey,
+    |e|)`` (rows, counter-clockwise; zero-length edges skipped): the largest half-plane
+    distance, ≤ 0 inside, −inf without edges (`wbc.controller.safety`)."""
+    worst = -math.inf
+    for i in range(edges.shape[0]):
+        norm = edges[i, 4]
+        if norm == 0.0:
+            continue
+        d = ((x - edges[i, 0]) * edges[i, 3] - (y - edges[i, 1]) * edges[i, 2]) / norm
+        if d > worst:
+            worst = d
+    return worst
+

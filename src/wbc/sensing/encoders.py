@@ -9,6 +9,7 @@ import numpy as np
 
 from wbc import kernels
 from wbc.exceptions import SafetyConfigError
+from wbc.sensing import compiled as sensing_kernels
 from wbc.sensing.faultlog import FaultLog
 from wbc.validation import real
 
@@ -133,7 +134,7 @@ class EncoderPlausibility:
         h = (self._h + 1) % 3
         ok = self._ok
         if self._jit:  # the same checks in one compiled call (it also fills hist[h] if all ok)
-            good = kernels.encoder_accept(q, self.accepted, self._band, ok, self._hist, h)
+            good = sensing_kernels.encoder_accept(q, self.accepted, self._band, ok, self._hist, h)
         else:
             d = self._d
             np.subtract(q, self.accepted, out=d)
@@ -159,7 +160,7 @@ class EncoderPlausibility:
             self._clear_spikes(t, ok)
         if self.filtering and self.filter_hz is not None:
             if self._jit:
-                kernels.lowpass_toward(self.filtered, self.accepted, self._f)
+                sensing_kernels.lowpass_toward(self.filtered, self.accepted, self._f)
             else:
                 self.filtered += self._f * (self.accepted - self.filtered)
             return self.filtered
@@ -189,7 +190,7 @@ class EncoderPlausibility:
     def _noise(self, t: float, h: int) -> None:
         # EWMA of the squared second difference of the last three accepted readings
         if self._jit:  # the same arithmetic, and the band, in one compiled call
-            worst_var = kernels.encoder_noise(
+            worst_var = sensing_kernels.encoder_noise(
                 self._hist, h, self._var, self._b * self.NOISE_EVERY, self._step, self._since,
                 self.margin, self.noise_sigmas, self._band,
             )

@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike
 
 from wbc import kernels
 from wbc.exceptions import InvalidGain, SensorError
+from wbc.sensing import compiled as sensing_kernels
 from wbc.validation import real
 
 __all__ = ["FilteredDerivative", "LowPass", "lowpass_alpha"]
@@ -133,7 +134,7 @@ class FilteredDerivative:
     The first `update` after a reset returns zeros. `update` returns the internal buffer.
     buffer: optional float64 1-D array of ``4·size`` elements for the state (low-pass output
     and scratch, previous low-passed sample, derivative), as for `LowPass`. jit: the update
-    of a 1-D signal in one compiled call (``kernels.lowpass_derivative``, the same arithmetic),
+    of a 1-D signal in one compiled call (``sensing_kernels.lowpass_derivative``, the same arithmetic),
     chosen here once (None: when numba is available, ``kernels.resolve``); False: NumPy.
     """
 
@@ -181,7 +182,7 @@ class FilteredDerivative:
         lp = self._lp
         if self.jit and type(x) is np.ndarray and x.ndim == 1 and x.shape == lp._shape:
             # the same arithmetic in one compiled call (performance only)
-            kernels.lowpass_derivative(x.astype(float, copy=False), lp._y, lp._tmp, self._prev,
+            sensing_kernels.lowpass_derivative(x.astype(float, copy=False), lp._y, lp._tmp, self._prev,
                                        self._d, lp._alpha, self._inv_dt)
             return self._d
         np.copyto(self._prev, self._lp.value)

@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 
 from wbc import kernels
 from wbc.exceptions import InvalidGain, SensorError
+from wbc.sensing import compiled as sensing_kernels
 from wbc.validation import real
 
 __all__ = ["HOAP3_SENSOR_XY", "ZmpEstimator", "ZmpMeasurement", "zmp_from_forces"]
@@ -236,7 +237,7 @@ class ZmpEstimator:
         """`update` in one compiled call (performance only, the same arithmetic) for
         fault-free readings; None when the readings need the fault analysis of `update`."""
         out = self._out
-        code = kernels.zmp_estimate(
+        code = sensing_kernels.zmp_estimate(
             fl, fr, self._pos_l, self._pos_r, R_left, R_right, self.negative_tolerance,
             self._limit, self.min_load, out,
         )
@@ -284,7 +285,7 @@ class ZmpEstimator:
         ):
             return self.update(fl, fr, R_left, R_right)
         buf = self._shared_buf
-        code = kernels.zmp_estimate(
+        code = sensing_kernels.zmp_estimate(
             fl, fr, self._pos_l, self._pos_r, R_left, R_right, self.negative_tolerance,
             self._limit, self.min_load, buf,
         )
@@ -294,7 +295,7 @@ class ZmpEstimator:
 
     def shared_inputs(self) -> tuple:
         """``(sensor positions left, right, negative tolerance, force limit, min load, out)``:
-        what ``kernels.zmp_estimate`` takes besides the forces and rotations, ``out`` the
+        what ``sensing_kernels.zmp_estimate`` takes besides the forces and rotations, ``out`` the
         shared measurement's buffer; for a caller that runs it inside its own kernel and then
         calls `shared_measurement` with its code."""
         return (self._pos_l, self._pos_r, self.negative_tolerance, self._limit, self.min_load,
@@ -302,7 +303,7 @@ class ZmpEstimator:
 
     def shared_measurement(self, code: int) -> ZmpMeasurement:
         """The shared measurement of `update_shared` from its buffer, just written by
-        ``kernels.zmp_estimate`` with the (non-negative) ``code`` it returned."""
+        ``sensing_kernels.zmp_estimate`` with the (non-negative) ``code`` it returned."""
         m = self._shared
         _, _, wl, _, _, wr, alpha, _, _ = self._shared_buf.tolist()
         _SET_W_LEFT(m, wl)

@@ -44,6 +44,7 @@ from wbc import kernels
 from wbc.exceptions import ModelError
 from wbc.interface import RobotState
 from wbc.model.robot import RobotModel
+from wbc.sim import compiled as sim_kernels
 from wbc.sim.plant import PlantProfile, delay_command, force_bias, lag_gain, perturb_bodies, sensor_errors
 from wbc.sim.scene import Push, SimulationError, build_scene, scene_index
 from wbc.sim.video import VideoRecorder, check_display, check_video_path, launch_viewer
@@ -346,7 +347,7 @@ class MujocoRobot:
             return
         if (self._jit and type(q_ref) is np.ndarray and q_ref.dtype == np.float64
                 and q_ref.shape == self._q.shape):
-            out = kernels.command_clip(q_ref, self._ctrl_lo, self._ctrl_hi, _CLIP_TOL, self._ctrl,
+            out = sim_kernels.command_clip(q_ref, self._ctrl_lo, self._ctrl_hi, _CLIP_TOL, self._ctrl,
                                        self._act, self._clipped_per_joint)
             if out >= 0:
                 if out:
@@ -523,7 +524,7 @@ class MujocoRobot:
         d = self.data
         if self._jit:
             con = d.contact
-            kernels.pad_forces(con.geom, con.efc_address, con.dim, d.efc_force, self._floor,
+            sim_kernels.pad_forces(con.geom, con.efc_address, con.dim, d.efc_force, self._floor,
                                self._pad_slot, self._pyramidal, flat)
             return
         flat[:] = 0.0

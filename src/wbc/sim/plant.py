@@ -37,7 +37,8 @@ from typing import Any
 import numpy as np
 
 from wbc.exceptions import WbcError
-from wbc.kernels import _njit, command_clip
+from wbc.kernels import _njit
+from wbc.sim.compiled import command_clip
 from wbc.validation import real
 
 __all__ = [
@@ -261,7 +262,7 @@ def sensor_errors(truth, flat, y, started, a, bias, noise, scale, k, q, step):  
 
 @_njit
 def delay_command(q, lo, hi, tol, pending, act, clipped, fifo, head, send, ctrl):  # pragma: no cover
-    """``MujocoRobot``'s delayed command in one call: `wbc.kernels.command_clip` of ``q`` into
+    """``MujocoRobot``'s delayed command in one call: `wbc.sim.compiled.command_clip` of ``q`` into
     ``pending``; then, if ``send``, the oldest queued reference ``fifo[head]`` to the servos
     ``ctrl``, and ``pending`` queued in its slot. Returns the clip's count of joints beyond
     the range, or −1 with nothing written or queued (``q`` not finite)."""
