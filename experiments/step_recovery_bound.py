@@ -18,8 +18,10 @@ Optimistic on every count: the ZMP at the edge from the instant of the push, the
 the swing foot in the least time the lateral ZMP allows (the lateral DCM moved onto the stance
 sole centre with the ZMP at the other foot's outer sensor line: t_off = ln(1 + (w/2) / (w/2 +
 s_y)) / ω), one step enough. What is left of T for the swing is compared with the servos' own
-time scales on the plant (MuJoCo model): the position servo's time constant d / kp and the
-speed a joint saturated at its peak torque reaches against the damping, τ_max / d. A numerical
+time scales on the plant (MuJoCo model): the position servo's time constant (kv + d) / kp (its
+velocity gain kv and the joint's passive damping d) and the speed a joint saturated at its
+peak torque reaches against the passive damping, τ_max / d, capped by the velocity register
+(the servo's own kv is inside the torque limit, so it does not slow a saturated joint). A numerical
 integration of the LIPM checks the closed form.
 """
 
@@ -80,6 +82,8 @@ def main() -> None:
     damping = float(model.dof_damping[joint.dofadr[0]])
     actuator = next(i for i in range(model.nu) if model.actuator_trnid[i, 0] == joint.id)
     kp = float(model.actuator_gainprm[actuator, 0])
+    kv = -float(model.actuator_biasprm[actuator, 2])
+    speed_cap = min(float(robot.effort_limit[hip]) / damping, float(robot.velocity_limit[hip]))
     half_width = bounds.nominal_width / 2
     s_y = float(np.max(np.abs(robot.feet["left"].sensor_xy[:, 1])))
     t_off = math.log(1.0 + half_width / (half_width + s_y)) / omega
@@ -93,8 +97,8 @@ def main() -> None:
         "standing_limit_Ns": args.standing_limit, "zmp_edge_m": p_edge, "step_max_forward_m": L,
         "touchdown_for_1.5x_s": t_needed, "weight_off_min_s": t_off,
         "swing_budget_for_1.5x_s": t_needed - t_off,
-        "servo_time_constant_s": damping / kp, "hip_speed_cap_rad_s":
-        float(robot.effort_limit[hip]) / damping, "ratio_by_touchdown_s": by_touchdown,
+        "servo_time_constant_s": (kv + damping) / kp, "hip_speed_cap_rad_s": speed_cap,
+        "ratio_by_touchdown_s": by_touchdown,
     }
     path = save("step_recovery_bound", result)
     log(f"CoM height {z_c:.3f} m, omega {omega:.2f} 1/s, ZMP edge {p_edge * 1000:.1f} mm "
@@ -102,8 +106,8 @@ def main() -> None:
     log(f"1.5 x the standing limit needs touch-down within {t_needed * 1000:.0f} ms of the push; "
         f"the weight is off the swing foot after {t_off * 1000:.0f} ms at best: "
         f"{(t_needed - t_off) * 1000:.0f} ms left to lift, swing and land")
-    log(f"the plant's hip servo: time constant {damping / kp * 1000:.0f} ms (d {damping} / kp "
-        f"{kp}), speed cap {result['hip_speed_cap_rad_s']:.2f} rad/s at its "
+    log(f"the plant's hip servo: time constant {(kv + damping) / kp * 1000:.0f} ms ((kv {kv} + d "
+        f"{damping}) / kp {kp}), speed cap {result['hip_speed_cap_rad_s']:.2f} rad/s at its "
         f"{robot.effort_limit[hip]} N m")
     log("one step landing that far ahead at T after the push catches (x the standing limit): "
         + ", ".join(f"T {k} s: {v:.2f}" for k, v in by_touchdown.items()))

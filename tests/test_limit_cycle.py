@@ -83,3 +83,34 @@ def test_the_supervisor_stops_a_limit_cycle_by_fading_the_regulator_out():
     found = [f for f in s["faults"] if f["kind"] == "limit_cycle"]
     assert found and "faded out" in found[0]["fallback"]
     assert s["survived"] and not s["oscillating"]
+
+
+def _bursts(t: float) -> tuple[float, float]:
+    """A walk's landings, as the monitor sees them: every 0.5 s the ZMP shakes at 12 Hz for
+    0.35 s (fast RMS ≈ 7 mm), then 0.15 s of a 3 mm shake (between half the threshold and it)."""
+    phase = t % 0.5
+    amp = 0.01 if phase < 0.35 else 0.003
+    return (amp * math.sin(2 * math.pi * 12 * t) if t > 0.5 else 0.0), 0.0
+
+
+def test_the_confirmation_needs_the_rocking_in_a_row():
+    """Bursts shorter than the confirmation time, with no quiet spell between them below half
+    the threshold, are not a limit cycle (they once added up)."""
+    mon, first = _feed(_bursts, seconds=4.0)
+    assert first is None and not mon.log.events
+
+
+def test_a_walk_asks_for_two_steps_of_rocking_and_ignores_the_load_swing():
+    mon = LimitCycleMonitor(WEIGHT, DT, log=FaultLog())
+    mon.expect_steps(0.5)
+    assert mon.confirm == 1.0 and not mon.watch_loads
+    mon.expect_steps(0.1)  # never shorter than the standing confirmation
+    assert mon.confirm == 1.0
+    first = None
+    for k in range(3000):  # a 28 Hz rocking from 1 s on: reported 1.0 s later
+        t = k * DT
+        x = 0.01 * math.sin(2 * math.pi * 28 * t) if t > 1.0 else 0.0
+        w = 0.5 * WEIGHT + 40.0 * math.sin(2 * math.pi * 25 * t)  # a load swing: not watched
+        if mon.update(t, _Zmp([x, 0.001], [x, -0.001], w, WEIGHT - w)) and first is None:
+            first = t
+    assert first is not None and 2.0 <= first <= 2.1

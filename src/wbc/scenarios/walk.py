@@ -364,7 +364,8 @@ class Walk(ScenarioKind):
                                 f"{WALK_START + driver.pattern.t_end:.2f} s, then {AFTER_WALK:g} s "
                                 f"standing), got {loop.scenario.duration:g} s")
         if loop.supervisor is not None:  # the weight goes from foot to foot by design
-            loop.supervisor.limit_cycle.watch_loads = False
+            lands = [driver.plan.t_start, *(step.t_land for step in driver.plan.steps)]
+            loop.supervisor.limit_cycle.expect_steps(float(np.max(np.diff(lands), initial=0.0)))
         if p.payload > 0:
             from wbc.sim.loads import LoadedRobot, Payload
 

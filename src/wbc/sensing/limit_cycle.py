@@ -14,8 +14,11 @@ ZMP exceeds ``zmp_rms`` [m], or that of the load difference ``load_rms`` × the 
 ``confirm`` [s] in a row (a push's onset is shorter); it clears after ``clear`` [s] below half
 the thresholds. A foot carrying less than ``min_share`` of the weight does not count (its ZMP
 is the noise of a few newtons: a foot being unloaded, lifted or set down in single support);
-its mean square decays while it is out. ``watch_loads`` False (a walk: the weight goes from
-foot to foot by design) leaves the load difference out.
+its mean square decays while it is out. `expect_steps` sets it up for a walk: the weight goes
+from foot to foot by design (the load difference is left out), and each landing shakes the new
+stance foot's ZMP for about a single support (on the simulated HOAP-3 at 0.5 s per step: a
+fast-part RMS of 4–13 mm for up to 0.47 s in a row, with 10–20 Hz in it, so no cut-off
+frequency separates it from rocking), so a limit cycle must then last two steps in a row.
 """
 
 from __future__ import annotations
@@ -54,6 +57,12 @@ class LimitCycleMonitor:
         self.watch_loads = True
         self._jit = kernels.resolve(jit)
         self.reset()
+
+    def expect_steps(self, step_time: float) -> None:
+        """A walk of ``step_time`` [s] per step: the load difference is not watched and a
+        limit cycle must last ``max(confirm, 2 step_time)`` in a row (module docstring)."""
+        self.watch_loads = False
+        self.confirm = max(self.confirm, 2.0 * float(step_time))
 
     def reset(self) -> None:
         # low-passed: left x, y, right x, y, load difference (arrays for the compiled path)
@@ -121,9 +130,10 @@ class LimitCycleMonitor:
         if level > 1.0:
             self._above += self.dt
             self._below = 0.0
-        elif level < 0.25:
-            self._below += self.dt
+        else:
             self._above = 0.0
+            if level < 0.25:
+                self._below += self.dt
         if not self.active and self._above >= self.confirm:
             self.active = True
             r = self.rms

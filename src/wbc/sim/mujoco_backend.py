@@ -8,12 +8,12 @@ writes an MP4 (imageio + imageio-ffmpeg); `launch_viewer` opens the
 interactive viewer where a display exists.
 
 Servo model (from the MJCF, simulation only): each DC joint is a MuJoCo position actuator,
-``τ = kp (q_ref − q)`` with kp = 50 N·m/rad, plus joint damping 2 N·m·s/rad and rotor
-armature 0.005 kg·m², the torque limited to the manual's peak torque (``actuatorfrcrange``);
-the RC-servo joints (neck, wrists, grippers) get kp = 5, damping 0.2 and armature 0.0005,
-sized to their ten times smaller torques. Why: a first simulation with kp = 30 and low damping
-swayed as a whole at ≈ 0.8 Hz with a damping ratio ≈ 0.06; kp = 50 with damping 2 removed that
-(``shared/docs/method.md``). A position servo with a finite kp sags under gravity: the encoders
+``τ = kp (q_ref − q) − kv q̇`` (kp = 50 N·m/rad, kv = 1.7 N·m·s/rad) limited to the manual's
+peak torque (``actuatorfrcrange``), passive joint damping 0.3 N·m·s/rad, armature 0.005 kg·m²;
+the RC-servo joints (neck, wrists, grippers) a tenth of each. Why (docs/model.md): with kp = 30
+and low damping the robot swayed at ≈ 0.8 Hz (damping ratio ≈ 0.06), kp = 50 with a total
+damping of 2 removed it; the velocity gain is inside the torque limit (a servo's velocity
+loop), so a saturated joint is not slowed below the manual's velocity register. A position servo with a finite kp sags under gravity: the encoders
 lag the command by ``τ_gravity / kp`` (a few mrad at the stance).
 
 Contact model: each sole touches the floor through four 4 mm sphere pads, one under each force

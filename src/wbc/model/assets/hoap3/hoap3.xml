@@ -20,21 +20,22 @@
     under each force sensor, the way HOAP-3's soles rest on their load cells.
   - The massless links of the facts (neck pitch, hands) carry a 1e-6 kg placeholder, because
     MuJoCo refuses massless moving bodies; the grippers carry the facts' assumed 10 g finger.
-  - Servo model (simulation only, Pinocchio ignores it): position actuators kp = 50 N m/rad on
-    every joint, joint damping 2 N m s/rad, armature 0.005 kg m^2, torque limited to the
-    manual's peak torque; the RC-servo joints (neck, wrists, grippers) get kp = 5 and damping
-    0.2, sized to their 10x smaller torques. See docs/model.md for why.
+  - Servo model (simulation only, Pinocchio ignores it): position actuators kp = 50 N m/rad
+    with a velocity gain kv = 1.7 N m s/rad inside the torque limit (the manual's peak torque),
+    passive joint damping 0.3 N m s/rad, armature 0.005 kg m^2; the RC-servo joints (neck,
+    wrists, grippers) get kp = 5, kv = 0.17 and damping 0.03, sized to their 10x smaller
+    torques. See docs/model.md for why.
 -->
 <mujoco model="hoap3">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.001" integrator="implicitfast"/>
 
   <default>
-    <joint damping="2" armature="0.005"/>
-    <position kp="50"/>
+    <joint damping="0.3" armature="0.005"/>
+    <position kp="50" kv="1.7"/>
     <default class="rc_servo">
-      <joint damping="0.2" armature="0.0005"/>
-      <position kp="5"/>
+      <joint damping="0.03" armature="0.0005"/>
+      <position kp="5" kv="0.17"/>
     </default>
     <default class="visual">
       <geom contype="0" conaffinity="0" group="1" size="0.012" rgba="0.75 0.75 0.8 1" density="0"/>
