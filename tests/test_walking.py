@@ -225,6 +225,19 @@ def test_every_kind_of_walk(params, check):
     assert summary["foot_placement_err_max_m"] < 0.02
 
 
+def test_a_fast_walk_is_no_limit_cycle():
+    """0.1 m/s (0.05 m every 0.5 s): each landing shakes the stance foot's ZMP for most of a
+    single support, which once added up to a limit cycle: the regulator faded out, the robot
+    fell. It walks, and the supervisor reports nothing."""
+    kind = scenario_kind("walk")
+    params = {"steps": 6, "step_length": 0.05, "step_time": 0.5}
+    sc = Scenario("walk", duration=kind.duration_for(kind.Params(**params)), params=params)
+    summary = run_scenario(sc, None, progress=False, figures=False)
+    assert summary["survived"] and summary["steps_done"] == 7 and not summary["faults"]
+    assert summary["distance_m"] == pytest.approx(0.3, abs=0.015)
+    assert summary["foot_placement_err_max_m"] < 0.01
+
+
 def test_a_walk_from_a_footstep_file(tmp_path):
     steps = tmp_path / "steps.yaml"
     steps.write_text("- {foot: left, x: 0.03, y: 0.044, yaw: 0.0, time: 1.6}\n"
