@@ -1,7 +1,7 @@
 """Single support and walking on the default (realistic) plant: the issue's targets, measured.
 
-    python experiments/walking.py            # ≈ 15 minutes on 2 cores
-    python experiments/walking.py --quick    # one-leg stands and the straight walk only
+    python experiments/walking.py            # ≈ 25 minutes on 2 cores
+    python experiments/walking.py --quick    # one-leg stands and the straight walks only
 
 Runs (each a `wbc run` scenario through the public API, two at a time):
 - one leg: the walking stance, CoM onto a sole centre in 1 s, the other foot lifted 2 cm for
@@ -53,7 +53,9 @@ def one_leg(side: str) -> Scenario:
 
 def cases(quick: bool) -> dict[str, Scenario]:
     out = {"one leg, left": one_leg("left"), "one leg, right": one_leg("right"),
-           "straight 12 × 0.05 m": walk(steps=12, step_length=0.05)}
+           "straight 12 × 0.05 m": walk(steps=12, step_length=0.05),
+           "straight 12 × 0.05 m at 0.5 s (0.1 m/s)": walk(steps=12, step_length=0.05,
+                                                           step_time=0.5)}
     if quick:
         return out
     push_at = mid_single_support(6)
@@ -68,8 +70,8 @@ def cases(quick: bool) -> dict[str, Scenario]:
         "straight, 0.5 N·s sideways push mid single support": walk(
             steps=12, step_length=0.05, _={"push": Push(5.0, 90.0, push_at, 0.1)}),
     })
-    for step_time in (0.6, 0.7, 0.8):
-        for length in (0.04, 0.05, 0.06, 0.08):
+    for step_time in (0.4, 0.5, 0.6, 0.7, 0.8):
+        for length in (0.05, 0.06, 0.07, 0.08):
             out[f"speed: {length:.2f} m at {step_time:.1f} s"] = walk(
                 steps=8, step_length=length, step_time=step_time)
     return out

@@ -69,8 +69,8 @@ class WalkParams:
     lateral: float = param(0.0, "sideways per step (+ left)", "m", -0.1, 0.1)
     turn: float = param(0.0, "yaw per step (+ counter-clockwise)", "rad", -0.6, 0.6)
     step_time: float = param(0.8, "one step: double then single support (the simulated HOAP-3 "
-                             "needs ≥ 0.8 s for 5 cm steps, docs/walking.md)", "s", 0.2, 5.0,
-                             strict=True)
+                             "walks 0.35-0.8 s; 0.8 s tracks the plan best, docs/walking.md)",
+                             "s", 0.2, 5.0, strict=True)
     double_support: float = param(0.2, "fraction of a step in double support", "", 0.05, 0.9)
     swing_height: float = param(0.02, "top of the swing foot above the floor", "m", 0.0, 0.06)
     footsteps: str = param("", "footstep file (CSV or YAML: foot, x, y, yaw, time in the stance "
