@@ -13,8 +13,9 @@ peak torque (``actuatorfrcrange``), passive joint damping 0.3 N·m·s/rad, armat
 the RC-servo joints (neck, wrists, grippers) a tenth of each. Why (docs/model.md): with kp = 30
 and low damping the robot swayed at ≈ 0.8 Hz (damping ratio ≈ 0.06), kp = 50 with a total
 damping of 2 removed it; the velocity gain is inside the torque limit (a servo's velocity
-loop), so a saturated joint is not slowed below the manual's velocity register. A position servo with a finite kp sags under gravity: the encoders
-lag the command by ``τ_gravity / kp`` (a few mrad at the stance).
+loop), so a saturated joint is not slowed below the manual's velocity register. A position
+servo with a finite kp sags under gravity: the encoders lag the command by ``τ_gravity / kp``
+(a few mrad at the stance).
 
 Contact model: each sole touches the floor through four 4 mm sphere pads, one under each force
 sensor, so the sensor reading of a pad is the sum of the normal forces of its floor contacts
