@@ -287,3 +287,21 @@ def test_a_weight_shift_beyond_the_support_is_clipped_not_fallen_into():
     with pytest.warns(UserWarning, match=r"clipped to \+0\.05"):
         summary = run_scenario(sc, None, progress=False, figures=False)
     assert summary["survived"], summary["faults"]
+
+
+def test_a_walk_is_judged_by_its_own_targets(walked):
+    """Not the standing feet-error target (a swinging foot is meant to move): the ZMP against
+    the plan, the placements, the distance and the command at the switches."""
+    targets = walked[0]["targets"]
+    assert set(targets) == {"zmp_track_rms_m", "foot_placement_err_max_m", "distance_ratio",
+                            "dq_ref_switch_ratio"}
+    assert targets["zmp_track_rms_m"]["target"] == 0.010
+    assert targets["distance_ratio"]["met"] == (walked[0]["distance_ratio"] >= 0.9)
+    kind = scenario_kind("walk")
+    summary = {"zmp_track_rms_m": 0.02, "foot_placement_err_max_m": 0.004, "distance_ratio": 0.8,
+               "planned_yaw_change_rad": 1.6, "yaw_change_rad": 1.58,
+               "dq_ref_max_rad_at_switch": 0.004, "dq_ref_max_rad_elsewhere": 0.002}
+    judged = kind.targets(None, summary)
+    assert [k for k, v in judged.items() if not v["met"]] == [
+        "zmp_track_rms_m", "distance_ratio", "dq_ref_switch_ratio"]
+    assert judged["yaw_ratio"]["met"]

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from wbc.exceptions import WbcError
+from wbc.scenarios import metrics
 from wbc.scenarios.events import contact_expected
 
 
@@ -150,6 +151,12 @@ class ScenarioKind:
     def metrics(self, sc: Any, log: Any) -> dict[str, Any]:
         """Further entries of ``summary.json``."""
         return {}
+
+    def targets(self, sc: Any, summary: dict[str, Any]) -> dict[str, Any]:
+        """The run's targets, {name: {value, target, met}} (``summary.json``'s ``targets``):
+        by default the standing ones, the feet and CoM tracking errors."""
+        return metrics.tracking_targets(summary["feet_pos_err_max_m"],
+                                        summary["feet_ori_err_max_rad"], summary["com_err_rms_m"])
 
     def figures(self, log: dict[str, Any], out: Path) -> list[str]:
         """Further figures written into ``out`` (their file names)."""

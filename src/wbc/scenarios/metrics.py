@@ -32,6 +32,7 @@ __all__ = [
     "Oscillation",
     "lift_off",
     "oscillation",
+    "targets_of",
     "tracking_targets",
     "zmp_recovery_time",
 ]
@@ -246,11 +247,18 @@ def lift_off(w: np.ndarray, weight: float, dt: float, expected: np.ndarray | Non
 def tracking_targets(feet_pos_max: float, feet_ori_max: float, com_rms: float) -> dict[str, Any]:
     """The run's tracking errors against the stated targets: {name: {value, target, met}}
     (a NaN value does not meet its target)."""
+    return targets_of([("feet_pos_err_max_m", feet_pos_max, FEET_POS_TARGET),
+                       ("feet_ori_err_max_rad", feet_ori_max, FEET_ORI_TARGET),
+                       ("com_err_rms_m", com_rms, COM_RMS_TARGET)])
+
+
+def targets_of(items: list[tuple[str, float | None, float]], at_least: tuple[str, ...] = ()
+               ) -> dict[str, Any]:
+    """{name: {value, target, met}} of (name, value, target): met when value ≤ target (≥ for
+    the names in ``at_least``); a None or NaN value meets nothing."""
     out = {}
-    for name, value, target in (
-        ("feet_pos_err_max_m", feet_pos_max, FEET_POS_TARGET),
-        ("feet_ori_err_max_rad", feet_ori_max, FEET_ORI_TARGET),
-        ("com_err_rms_m", com_rms, COM_RMS_TARGET),
-    ):
-        out[name] = {"value": float(value), "target": target, "met": bool(value <= target)}
+    for name, value, target in items:
+        v = math.nan if value is None else float(value)
+        met = v >= target if name in at_least else v <= target
+        out[name] = {"value": v, "target": target, "met": bool(met)}
     return out

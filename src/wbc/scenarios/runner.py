@@ -276,9 +276,9 @@ def _metrics_summary(
     start = (sc.push.at + sc.push.duration + metrics.OSCILLATION_AFTER_PUSH
              if sc.push.force > 0 else None)
     osc = metrics.oscillation(t, zl, zr, loads[:, 0], loads[:, 1], weight, dt, start=start)
-    targets = metrics.tracking_targets(summary["feet_pos_err_max_m"],
-                                       summary["feet_ori_err_max_rad"], summary["com_err_rms_m"])
-    expected = scenario_kind(sc.kind).contact_expected(sc, t)
+    kind = scenario_kind(sc.kind)
+    targets = kind.targets(sc, summary)
+    expected = kind.contact_expected(sc, t)
     out: dict[str, Any] = {
         "oscillating": osc.oscillating,
         "zmp_std_last_s_m": {"left": list(osc.zmp_std_left), "right": list(osc.zmp_std_right)},

@@ -43,8 +43,8 @@ def format_summary(summary: dict, out) -> str:
     missed = [k for k, v in (summary.get("targets") or {}).items() if not v["met"]]
     if missed:
         lines.append("  targets missed: " + ", ".join(
-            f"{k} {summary['targets'][k]['value']:.4g} > {summary['targets'][k]['target']:g}"
-            for k in missed))
+            f"{k} {v['value']:.4g} {'<' if v['value'] < v['target'] else '>'} {v['target']:g}"
+            for k, v in ((k, summary["targets"][k]) for k in missed)))
     lifted = {s: v for s, v in (summary.get("lift_off") or {}).items() if v["total_s"] > 0}
     if lifted:
         lines.append("  foot lift-off in double support: " + ", ".join(

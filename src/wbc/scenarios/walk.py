@@ -29,6 +29,7 @@ import pinocchio as pin
 from wbc.exceptions import WalkingError
 from wbc.plots.walk import walk_figures
 from wbc.scenarios.kind import ScenarioError, ScenarioKind, param, vector
+from wbc.scenarios.metrics import targets_of
 from wbc.scenarios.walk_metrics import walk_metrics
 from wbc.scenarios.walk_reach import (
     CARRY_FRAMES,
@@ -392,6 +393,23 @@ class Walk(ScenarioKind):
             out["reach_err_max_m"] = float(err[held].max()) if held.any() else None
             out["reach_err_rms_m"] = float(np.sqrt(np.mean(err[held] ** 2))) if held.any() else None
         return out
+
+    def targets(self, sc: Any, summary: dict[str, Any]) -> dict[str, Any]:
+        """A walk's own targets (issue 13): the measured ZMP within 10 mm RMS of the plan, every
+        foot placed within 5 mm, ≥ 90 % of the planned distance and turn, no jump of ``q_ref``
+        at the support switches (≤ 1.5 × its largest change elsewhere)."""
+        items = [("zmp_track_rms_m", summary.get("zmp_track_rms_m"), 0.010),
+                 ("foot_placement_err_max_m", summary.get("foot_placement_err_max_m"), 0.005)]
+        if summary.get("distance_ratio") is not None:
+            items.append(("distance_ratio", summary["distance_ratio"], 0.9))
+        planned_yaw = summary.get("planned_yaw_change_rad") or 0.0
+        if abs(planned_yaw) > 0.01:
+            items.append(("yaw_ratio", summary["yaw_change_rad"] / planned_yaw, 0.9))
+        at, elsewhere = (summary.get("dq_ref_max_rad_at_switch"),
+                         summary.get("dq_ref_max_rad_elsewhere"))
+        if at is not None and elsewhere:
+            items.append(("dq_ref_switch_ratio", at / elsewhere, 1.5))
+        return targets_of(items, at_least=("distance_ratio", "yaw_ratio"))
 
     def figures(self, log: dict[str, Any], out: Path) -> list[str]:
         return walk_figures(log, out)
