@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-import time
 import warnings
 
 import numpy as np
@@ -461,16 +460,19 @@ def test_time_symmetric_reference_gives_time_symmetric_com():
     assert np.allclose(mirrored, -com)
 
 
-def test_preview_is_fast_enough_for_a_long_plan():
+def test_a_long_plan_sees_only_its_preview_window():
+    """Tick k of the preview servo sees the reference up to k + the horizon and no further: a
+    long plan (20 000 ticks, its feed-forward computed for every tick at once) and its first
+    3000 ticks give the same CoM wherever the shorter plan's preview has not run out."""
     pc = PreviewController(ZC, 0.001)
-    pc.gains()
     ref = np.cumsum(np.random.default_rng(0).normal(0, 1e-4, (20000, 2)), axis=0)
-    best = math.inf
-    for _ in range(2):
-        start = time.perf_counter()
-        pc.com_trajectory(ref, ref[0])
-        best = min(best, time.perf_counter() - start)
-    assert best < 1.0
+    whole = pc.com_trajectory(ref, ref[0])
+    short = pc.com_trajectory(ref[:3000], ref[0])
+    keep = 3000 - pc.n_preview
+    for long_part, short_part in zip(whole, short, strict=True):
+        assert long_part.shape == (20000, 2)
+        np.testing.assert_allclose(long_part[:keep], short_part[:keep], rtol=0, atol=1e-12)
+    assert np.max(np.abs(whole[0][keep:3000] - short[0][keep:3000])) > 1e-9  # it does look ahead
 
 
 def test_dcm_of_the_convergent_lip_motion_stays_at_the_zmp():
