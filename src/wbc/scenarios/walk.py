@@ -51,7 +51,9 @@ AFTER_WALK = 1.0
 REANCHOR_TIME = 0.3
 #: [s] the swing foot's reference runs this far ahead of the plan: what the servos lag behind
 #: a moving foot beyond the velocity lead, so that the foot itself touches down on time
-SWING_LEAD = 0.04
+#: (measured, docs/walking.md: 0.02 / 0.04 / 0.06 / 0.08 / 0.1 s give 8.6 / 7.6 / 6.4 / 6.0 /
+#: 6.3 mm ZMP vs plan RMS on the straight walk; from 0.08 s the sideways walk falls)
+SWING_LEAD = 0.06
 #: the new stance foot becomes the stack's reference once it carries this share of the
 #: measured weight (or at the other foot's lift-off at the latest): a foot that touched down
 #: is then flat on the floor
