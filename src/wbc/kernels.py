@@ -72,12 +72,38 @@ def disabled() -> Iterator[None]:
         ENABLED = saved
 
 
-def _njit(fn):
-    if not HAVE_NUMBA:
-        return fn
-    return numba.njit(cache=True, error_model="numpy")(fn)
+if HAVE_NUMBA:
+    from numba.core import types as _types
+    from numba.core.registry import CPUDispatcher
+
+    def _plain(t):
+        return _types.unliteral(t) if isinstance(t, _types.IntegerLiteral) else t
+
+    class _Dispatcher(CPUDispatcher):
+        """numba's dispatcher, but a call from compiled code with a literal integer compiles
+        one version for int64, not one per literal (``_view(packed, 3)``: 37 versions)."""
+
+        def get_call_template(self, args, kws):
+            return super().get_call_template(tuple(_plain(a) for a in args),
+                                             {k: _plain(v) for k, v in kws.items()})
 
 
+def compile_with(**options):
+    """The decorator that compiles a kernel with numba's ``options`` (cached on disk, one
+    version per type of integer argument); the plain function without numba."""
+
+    def decorate(fn):
+        if not HAVE_NUMBA:
+            return fn
+        disp = _Dispatcher(py_func=fn, locals={},
+                           targetoptions={"nopython": True, "boundscheck": None, **options})
+        disp.enable_caching()
+        return disp
+
+    return decorate
+
+
+_njit = compile_with(error_model="numpy")
 njit = _njit
 """Compile a kernel (cached on disk, NumPy's error model); the plain function without numba."""
 

@@ -35,15 +35,8 @@ from wbc import kernels
 from wbc.kernels import njit
 from wbc.solver.rank import pinv_t_deficient
 
-if kernels.HAVE_NUMBA:
-    import numba
-
-    def _njit_sums(fn):
-        """``njit`` with sums re-associated (vectorised dot products), no NaN/inf assumptions."""
-        return numba.njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract"})(fn)
-
-else:  # pragma: no cover - exercised only where numba is absent
-    _njit_sums = njit
+_njit_sums = kernels.compile_with(error_model="numpy", fastmath={"reassoc", "contract"})
+"""``njit`` with sums re-associated (vectorised dot products), no NaN/inf assumptions."""
 
 __all__ = ["ACTIVATION_MIN", "RANGE_TOL", "fade_activation", "fade_finish", "solve_levels",
            "solve_stack"]

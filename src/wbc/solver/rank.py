@@ -12,14 +12,8 @@ from __future__ import annotations
 import math
 
 from wbc import kernels
-from wbc.kernels import njit
 
-if kernels.HAVE_NUMBA:
-    import numba
-
-    _njit_sums = numba.njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract"})
-else:  # pragma: no cover - exercised only where numba is absent
-    _njit_sums = njit
+_njit_sums = kernels.compile_with(error_model="numpy", fastmath={"reassoc", "contract"})
 
 __all__ = ["pinv_t_deficient"]
 
