@@ -75,6 +75,7 @@ def disabled() -> Iterator[None]:
 if HAVE_NUMBA:
     from numba.core import types as _types
     from numba.core.registry import CPUDispatcher
+    from numba.core.sigutils import normalize_signature
 
     def _plain(t):
         return _types.unliteral(t) if isinstance(t, _types.IntegerLiteral) else t
@@ -86,6 +87,24 @@ if HAVE_NUMBA:
         def get_call_template(self, args, kws):
             return super().get_call_template(tuple(_plain(a) for a in args),
                                              {k: _plain(v) for k, v in kws.items()})
+
+        def compile(self, sig):
+            awaited = _awaited.get(self)
+            if awaited is not None and tuple(normalize_signature(sig)[0]) == awaited[0]:
+                del _awaited[self]
+                if awaited[0] not in self.overloads:
+                    awaited[1]()  # another process compiles it into the cache: numba loads it
+            return super().compile(sig)
+
+
+_awaited: dict = {}
+
+
+def await_compile(kernel, args: tuple, wait) -> None:
+    """Before ``kernel`` compiles for the argument types ``args``, call ``wait()`` once (a
+    second process compiles it into the shared cache meanwhile: `wbc.controller.prewarm`)."""
+    if HAVE_NUMBA:
+        _awaited[kernel] = (tuple(args), wait)
 
 
 def compile_with(**options):

@@ -91,6 +91,9 @@ def announce_compile() -> None:
     if notice is not None:
         print(notice, file=sys.stderr, flush=True)
         _announced = True
+        from wbc.controller import prewarm
+
+        prewarm.start()  # a second process compiles part of the kernels meanwhile
 
 
 def compile_notice() -> str | None:
