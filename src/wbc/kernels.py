@@ -8,7 +8,8 @@ beside its NumPy reference: ``wbc.model.compiled``, ``wbc.tasks.compiled``,
 ``wbc.solver.compiled``, ``wbc.sensing.compiled`` (ZMP estimate, filters, encoder and fall
 checks), ``wbc.controller.compiled`` (regulators, sag model, command limits and check),
 ``wbc.sim.compiled`` (pad forces, command clip); this module holds the switch (``ENABLED``,
-``resolve``, ``njit``) and ``all_within``, ``copy_finite``.
+``resolve``, ``njit``), ``all_within``, ``copy_finite``, and ``await_compile`` (a first run's
+second compiling process: ``wbc.controller.prewarm``).
 
 Why numba: it compiles these loops to machine code from the Python source, ships wheels for
 every platform Pinocchio and MuJoCo ship for, and caches the compiled code on disk
