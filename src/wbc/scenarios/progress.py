@@ -63,7 +63,7 @@ class Progress:
 def kernels_cached() -> bool:
     """True when numba's on-disk cache holds wbc's compiled kernels, newer than their source
     (``wbc/__pycache__/kernels.*.nbi``, or numba's other cache folders); False when the next
-    run compiles them (≈ 30 s of CPU; 22–25 s on two free cores, `wbc.controller.prewarm`)."""
+    run compiles them (30–35 s of CPU; 22–25 s on two free cores: `wbc.controller.prewarm`)."""
     from wbc import kernels
     from wbc.kernel_cache import cache_folders
 
@@ -100,8 +100,8 @@ def compile_notice() -> str | None:
     """The line to print before a run that will compile the kernels first, else None."""
     if kernels_cached():
         return None
-    return ("compiling the numba kernels (first run on this machine: about 25 s on 2 cores, 30 s "
-            "on one; cached for the next runs)...")
+    return ("compiling the numba kernels (first run on this machine: about 25 s on 2 free cores, "
+            "30-35 s on one; cached for the next runs)...")
 
 
 class CountBar:
