@@ -8,7 +8,8 @@ beside its NumPy reference: ``wbc.model.compiled``, ``wbc.tasks.compiled``,
 ``wbc.solver.compiled``, ``wbc.sensing.compiled`` (ZMP estimate, filters, encoder and fall
 checks), ``wbc.controller.compiled`` (regulators, sag model, command limits and check),
 ``wbc.sim.compiled`` (pad forces, command clip); this module holds the switch (``ENABLED``,
-``resolve``, ``njit``) and ``all_within``, ``copy_finite``.
+``resolve``, ``njit``), ``all_within``, ``copy_finite``, and ``await_compile`` (a first run's
+second compiling process: ``wbc.controller.prewarm``).
 
 Why numba: it compiles these loops to machine code from the Python source, ships wheels for
 every platform Pinocchio and MuJoCo ship for, and caches the compiled code on disk
@@ -72,12 +73,57 @@ def disabled() -> Iterator[None]:
         ENABLED = saved
 
 
-def _njit(fn):
-    if not HAVE_NUMBA:
-        return fn
-    return numba.njit(cache=True, error_model="numpy")(fn)
+if HAVE_NUMBA:
+    from numba.core import types as _types
+    from numba.core.registry import CPUDispatcher
+    from numba.core.sigutils import normalize_signature
+
+    def _plain(t):
+        return _types.unliteral(t) if isinstance(t, _types.IntegerLiteral) else t
+
+    class _Dispatcher(CPUDispatcher):
+        """numba's dispatcher, but a call from compiled code with a literal integer compiles
+        one version for int64, not one per literal (``_view(packed, 3)``: 37 versions)."""
+
+        def get_call_template(self, args, kws):
+            return super().get_call_template(tuple(_plain(a) for a in args),
+                                             {k: _plain(v) for k, v in kws.items()})
+
+        def compile(self, sig):
+            awaited = _awaited.get(self)
+            if awaited is not None and tuple(normalize_signature(sig)[0]) == awaited[0]:
+                del _awaited[self]
+                if awaited[0] not in self.overloads:
+                    awaited[1]()  # another process compiles it into the cache: numba loads it
+            return super().compile(sig)
 
 
+_awaited: dict = {}
+
+
+def await_compile(kernel, args: tuple, wait) -> None:
+    """Before ``kernel`` compiles for the argument types ``args``, call ``wait()`` once (a
+    second process compiles it into the shared cache meanwhile: `wbc.controller.prewarm`)."""
+    if HAVE_NUMBA:
+        _awaited[kernel] = (tuple(args), wait)
+
+
+def compile_with(**options):
+    """The decorator that compiles a kernel with numba's ``options`` (cached on disk, one
+    version per type of integer argument); the plain function without numba."""
+
+    def decorate(fn):
+        if not HAVE_NUMBA:
+            return fn
+        disp = _Dispatcher(py_func=fn, locals={},
+                           targetoptions={"nopython": True, "boundscheck": None, **options})
+        disp.enable_caching()
+        return disp
+
+    return decorate
+
+
+_njit = compile_with(error_model="numpy")
 njit = _njit
 """Compile a kernel (cached on disk, NumPy's error model); the plain function without numba."""
 
