@@ -45,6 +45,16 @@ import numpy as np
 
 from wbc import kernels
 from wbc.controller.controller import WholeBodyController
+from wbc.controller.safety_tick import (
+    FALL_SLOTS,
+    POST_FALL_CHECK,
+    POST_LC_CLEAR,
+    POST_LC_OPEN,
+    SIZE,
+    offsets,
+    post_tick,
+)
+from wbc.controller.support import _edges, _outside, support_polygon
 from wbc.exceptions import SafetyConfigError, WbcError
 from wbc.interface import RobotState
 from wbc.model.robot import SIDES
@@ -57,6 +67,7 @@ from wbc.sensing.plausibility import (
     ForcePlausibility,
     LatencyMonitor,
 )
+from wbc.sensing.state import Slot, rebind
 from wbc.tasks.regulator import RegulatorGate
 
 __all__ = ["FallDetector", "SafetySupervisor", "Watchdog", "support_polygon"]
@@ -108,59 +119,6 @@ class Watchdog:
         }
 
 
-def support_polygon(points: np.ndarray) -> np.ndarray:
-    """Convex hull (counter-clockwise, (m, 2)) of 2-D points (monotone chain)."""
-    pts = sorted({(x, y) for x, y in np.asarray(points, dtype=float)[:, :2].tolist()})
-    if len(pts) <= 2:
-        return np.array(pts)
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list[tuple[float, float]] = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    upper: list[tuple[float, float]] = []
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def _outside(hull: np.ndarray, x: float, y: float) -> float:
-    """How far (x, y) lies outside a CCW convex polygon [m] (≤ 0 inside; the largest
-    half-plane distance, a lower bound of the Euclidean distance outside)."""
-    worst = -math.inf
-    m = len(hull)
-    for i in range(m):
-        ax, ay = hull[i]
-        bx, by = hull[(i + 1) % m]
-        ex, ey = bx - ax, by - ay
-        norm = math.hypot(ex, ey)
-        if norm == 0:
-            continue
-        d = ((x - ax) * ey - (y - ay) * ex) / norm  # > 0 to the right of a CCW edge: outside
-        worst = max(worst, d)
-    return worst
-
-
-def _edges(hull: np.ndarray) -> np.ndarray:
-    """Rows ``(ax, ay, ex, ey, |e|)``: each edge of a polygon from its vertex ``a`` to the
-    next, as `_outside` walks them (for ``wbc.sensing.compiled.polygon_outside``)."""
-    m = len(hull)
-    out = np.zeros((m, 5))
-    points = hull.tolist()  # Python floats: the same arithmetic, sooner than NumPy's scalars
-    for i in range(m):
-        ax, ay = points[i]
-        bx, by = points[(i + 1) % m]
-        ex, ey = bx - ax, by - ay
-        out[i] = (ax, ay, ex, ey, math.hypot(ex, ey))
-    return out
-
-
 class FallDetector:
     """Detects a fall from the IMU and the kinematics of the measured posture.
 
@@ -174,8 +132,12 @@ class FallDetector:
     (the soles whose lowest corner along gravity is within 2 cm of the lowest), never from the
     force sensors, which may be the faulty part. jit: the geometry in compiled calls
     (``wbc.sensing.compiled.fall_geometry``, ``polygon_outside``; None: when numba is available), the
-    same to rounding, and the IMU filter (``wbc.sensing.compiled.imu_up``), bit for bit.
+    same to rounding, and the IMU filter (``wbc.sensing.compiled.imu_up``), bit for bit. The
+    tick count lives in the state array ``_st`` (`FALL_SLOTS`: the supervisor's compiled tick
+    counts it).
     """
+
+    _tick = Slot(FALL_SLOTS.index("tick"), int)
 
     def __init__(
         self,
@@ -209,6 +171,8 @@ class FallDetector:
         )
         self._imu = robot.imu_frame
         self._R = np.zeros((3, 3))  # the IMU's rotation in the reference sole frame
+        self._st = np.zeros(len(FALL_SLOTS))
+        self._st[FALL_SLOTS.index("every")] = self.EVERY
         self._jit = kernels.resolve(jit)
         self.reset()
 
@@ -314,6 +278,11 @@ class FallDetector:
         self._tick += 1
         if self._tick % self.EVERY:
             return None
+        return self.check(kin, gyro, accel, loaded)
+
+    def check(self, kin, gyro: np.ndarray | None, accel: np.ndarray | None,
+              loaded: Any = None) -> str | None:
+        """The check `update` runs every `EVERY` ticks (the tick already counted)."""
         self._update_up(gyro, accel)
         self._hull_age += self.EVERY
         up = self.up
@@ -432,6 +401,11 @@ class SafetySupervisor:
         self.watchdog = Watchdog(self.dt if budget is None else budget)
         self.q_ref = robot.posture()
         self._jit = kernels.resolve(controller.jit)
+        # the monitors' state packed in one array (`wbc.controller.safety_tick`)
+        self._S = np.zeros(SIZE)
+        for name, part in offsets().items():
+            rebind(getattr(self, name), self._S[part])
+        self._fused = self._jit and self.limit_cycle._jit
         self.safe_state: dict[str, Any] | None = None
         self.t_prev: float | None = None
         self.elapsed = self.dt
@@ -535,31 +509,57 @@ class SafetySupervisor:
         c1 = time.perf_counter()
         q_ref = self.controller.step(t, q, forces)
         self.last_controller_s = time.perf_counter() - c1
-        copied = -1
-        if self._jit and type(q_ref) is np.ndarray and q_ref.dtype == _F8 and q_ref.ndim == 1 and (
-                q_ref.shape == self.q_ref.shape):
-            copied = copy_finite(q_ref, self.q_ref)
+        info = self.controller.info
+        zmp = info.zmp
+        plain = (self._jit and type(q_ref) is np.ndarray and q_ref.dtype == _F8
+                 and q_ref.ndim == 1 and q_ref.shape == self.q_ref.shape)
+        post = 0
+        if plain and self._fused and self.checks and zmp is not None and (
+                type(zmp.zmp_left) is np.ndarray and type(zmp.zmp_right) is np.ndarray):
+            # the command check, the limit cycle, the fall detector's count and the command
+            # sent, in one call (`post_tick`); what it returns 0 for, the reference path does
+            post = post_tick(self._S, q_ref, self.q_ref, self.latency._sent, zmp.zmp_left,
+                             zmp.zmp_right, zmp.left_valid, zmp.right_valid, zmp.w_left,
+                             zmp.w_right)
+        if post:
+            for code in info.faults:
+                self._controller_fault(t, code)
+            if post & (POST_LC_OPEN | POST_LC_CLEAR):
+                self.limit_cycle.note(t, 1 if post & POST_LC_OPEN else 2)
+            reason = (self.fall.check(self.controller.kin, state.gyro, state.accel)
+                      if post & POST_FALL_CHECK else None)
+        else:
+            reason = self._post_reference(t, q_ref, plain, state)
+        if reason is not None:
+            self.safe_state = {"time_s": round(t, 6), "reason": reason, "action": SAFE_STATE_ACTION}
+            log.report(t, "fall_detected", "robot", reason, SAFE_STATE_ACTION)
+        if self.checks and not post:
+            self.latency.sent(self.q_ref)
+        self._finish(t, c0)
+        return self.q_ref
+
+    def _controller_fault(self, t: float, code: str) -> None:
+        self.faults.report(t, code, "controller", "reported by WholeBodyController.step",
+                           "previous command held" if code.startswith("encoder") else "Δq = 0")
+
+    def _post_reference(self, t: float, q_ref: np.ndarray, plain: bool, state: RobotState
+                        ) -> str | None:
+        """What `post_tick` does, by the monitors' own methods: the command check, the
+        controller's faults, the limit cycle, the fall detector; returns the fall's reason."""
+        copied = copy_finite(q_ref, self.q_ref) if plain else -1
         if copied < 0:  # the reference check
             copied = math.isfinite(q_ref.sum())
             if copied:
                 self.q_ref[:] = q_ref
         if not copied:
-            log.report(t, "command_nonfinite", "controller", "the controller produced NaN/inf",
-                       "previous command held")
+            self.faults.report(t, "command_nonfinite", "controller",
+                               "the controller produced NaN/inf", "previous command held")
         for code in self.controller.info.faults:
-            log.report(t, code, "controller", "reported by WholeBodyController.step",
-                       "previous command held" if code.startswith("encoder") else "Δq = 0")
+            self._controller_fault(t, code)
         if self.checks:
             self.limit_cycle.update(t, self.controller.info.zmp)
         # 6. falls
-        reason = self.fall.update(self.controller.kin, state.gyro, state.accel)
-        if reason is not None:
-            self.safe_state = {"time_s": round(t, 6), "reason": reason, "action": SAFE_STATE_ACTION}
-            log.report(t, "fall_detected", "robot", reason, SAFE_STATE_ACTION)
-        if self.checks:
-            self.latency.sent(self.q_ref)
-        self._finish(t, c0)
-        return self.q_ref
+        return self.fall.update(self.controller.kin, state.gyro, state.accel)
 
     def _finish(self, t: float, c0: float) -> None:
         self.last_tick_s = time.perf_counter() - c0

@@ -17,14 +17,25 @@ import numpy as np
 
 from wbc.kernels import njit
 
-__all__ = ["FORCE_PARAMS", "FORCE_SLOTS", "copy_finite", "echo_lag", "force_quiet", "imu_up",
-           "limit_cycle_track", "support_check"]
+__all__ = ["FORCE_PARAMS", "FORCE_SLOTS", "LATENCY_SLOTS", "LC_SLOTS", "copy_finite", "echo_lag",
+           "force_quiet", "imu_up", "limit_cycle_tick", "limit_cycle_track", "support_check"]
 
 #: the slots of `ForcePlausibility`'s state array (counters and flags as floats, exact)
 FORCE_SLOTS = ("has_prev", "has_total", "total_lp", "has_alpha", "alpha_lp", "alpha_kin_lp",
                "low", "high", "swap", "total_ok", "swap_ok", "zero_any", "runs", "invalid_open")
 (_HAS_PREV, _HAS_TOTAL, _TOTAL, _HAS_ALPHA, _ALPHA, _ALPHA_KIN, _LOW, _HIGH, _SWAP, _TOTAL_OK,
  _SWAP_OK, _ZERO_ANY, _RUNS, _INVALID_OPEN) = range(len(FORCE_SLOTS))
+#: the slots of `LimitCycleMonitor`'s state array: the low-passed signals (left ZMP x, y, right
+#: x, y, load difference), their fast parts' mean squares, the judge's timers [s] and flag, then
+#: its settings (`limit_cycle_tick`)
+LC_SLOTS = ("slow", "slow1", "slow2", "slow3", "slow4", "ms", "ms1", "ms2", "ms3", "ms4",
+            "above", "below", "active", "watch_loads", "a", "b", "zmp2", "load2", "min_load", "dt",
+            "confirm", "clear")
+(_LC_ABOVE, _LC_BELOW, _LC_ACTIVE, _LC_WATCH, _LC_A, _LC_B, _LC_ZMP2, _LC_LOAD2, _LC_MIN_LOAD,
+ _LC_DT, _LC_CONFIRM, _LC_CLEAR) = range(10, len(LC_SLOTS))
+#: the slots of `LatencyMonitor`'s state array: the ring of commands sent (its newest row, how
+#: many were sent, its depth)
+LATENCY_SLOTS = ("head", "count", "depth")
 #: the order of `force_quiet`'s parameter array
 FORCE_PARAMS = ("negative_limit", "max_force", "a", "weight", "total_low", "total_high",
                 "total_ticks", "swap_ticks")
@@ -108,6 +119,33 @@ def limit_cycle_track(slow, ms, zl, zr, use_l, use_r, w_diff, watch_loads, a, b,
     if other > level:
         level = other
     return level
+
+
+@njit
+def limit_cycle_tick(st, zl, zr, left_valid, right_valid, w_left, w_right):
+    """`LimitCycleMonitor.update` on its state ``st`` (`LC_SLOTS`) for a measurement with each
+    foot's ZMP ``zl``, ``zr`` (2,), validity and load [N]: the filters (`limit_cycle_track`)
+    and the judge's timers and flag. Returns 1 when the fault opens now, 2 when it clears now
+    (the caller reports either), 0 otherwise."""
+    min_load = st[_LC_MIN_LOAD]
+    level = limit_cycle_track(st[0:5], st[5:10], zl, zr, left_valid and w_left >= min_load,
+                              right_valid and w_right >= min_load, w_left - w_right,
+                              st[_LC_WATCH] != 0.0, st[_LC_A], st[_LC_B], st[_LC_ZMP2],
+                              st[_LC_LOAD2])
+    dt = st[_LC_DT]
+    if level > 1.0:
+        st[_LC_ABOVE] += dt
+        st[_LC_BELOW] = 0.0
+    elif level < 0.25:
+        st[_LC_BELOW] += dt
+        st[_LC_ABOVE] = 0.0
+    if st[_LC_ACTIVE] == 0.0 and st[_LC_ABOVE] >= st[_LC_CONFIRM]:
+        st[_LC_ACTIVE] = 1.0
+        return 1
+    if st[_LC_ACTIVE] != 0.0 and st[_LC_BELOW] >= st[_LC_CLEAR]:
+        st[_LC_ACTIVE] = 0.0
+        return 2
+    return 0
 
 
 @njit

@@ -6,8 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from wbc import kernels
-from wbc.sensing.compiled import echo_lag
+from wbc.sensing.compiled import LATENCY_SLOTS, echo_lag
 from wbc.sensing.faultlog import FaultLog
+from wbc.sensing.state import Slot
 
 DELAY_FALLBACK = ("ZMP regulator faded out (the delay exceeds the margin its gains were "
                   "designed for: it would oscillate)")
@@ -22,8 +23,12 @@ class LatencyMonitor:
     ticks beyond ``expected`` the ZMP regulator is designed to stand (its ``delay_margin``): a
     delay within it is reported but needs no fallback (`beyond_margin` stays False). jit: the
     history search in one compiled call (`wbc.sensing.compiled.echo_lag`; None: when numba is
-    available), the same lag as the NumPy path.
+    available), the same lag as the NumPy path. The ring's position and count live in the
+    state array ``_st`` (`LATENCY_SLOTS`), for the supervisor's compiled tick.
     """
+
+    _head = Slot(LATENCY_SLOTS.index("head"), int)
+    _count = Slot(LATENCY_SLOTS.index("count"), int)
 
     def __init__(
         self,
@@ -46,6 +51,8 @@ class LatencyMonitor:
         self.excess = int(excess)
         self.confirm = int(confirm)
         self.tol = float(tol)
+        self._st = np.zeros(len(LATENCY_SLOTS))
+        self._st[LATENCY_SLOTS.index("depth")] = self.depth
         self._sent = np.zeros((self.depth, self.n))
         self._count = 0
         self._head = -1

@@ -25,8 +25,9 @@ import math
 import numpy as np
 
 from wbc import kernels
-from wbc.sensing.compiled import limit_cycle_track
+from wbc.sensing.compiled import LC_SLOTS, limit_cycle_tick
 from wbc.sensing.faultlog import FaultLog
+from wbc.sensing.state import Slot
 from wbc.sensing.zmp import ZmpMeasurement
 
 __all__ = ["LIMIT_CYCLE_FALLBACK", "LimitCycleMonitor"]
@@ -36,14 +37,22 @@ LIMIT_CYCLE_FALLBACK = "ZMP regulator faded out (a rocking robot is an unstable 
 
 class LimitCycleMonitor:
     """See the module docstring. weight [N]: the robot's weight; dt [s]: the tick. jit: the
-    filters in one compiled call (`wbc.sensing.compiled.limit_cycle_track`; None: when numba
-    is available), bit for bit the Python path's."""
+    filters and the judge's timers in one compiled call (`wbc.sensing.compiled.limit_cycle_tick`;
+    None: when numba is available), bit for bit the Python path's. The timers, the flag and the
+    settings the kernel reads live in the state array ``_st`` (`LC_SLOTS`; the filters' state
+    too on the compiled path)."""
+
+    _above = Slot(LC_SLOTS.index("above"))
+    _below = Slot(LC_SLOTS.index("below"))
+    active = Slot(LC_SLOTS.index("active"), bool)
+    watch_loads = Slot(LC_SLOTS.index("watch_loads"), bool)
 
     def __init__(self, weight: float, dt: float, *, log: FaultLog | None = None,
                  cutoff_hz: float = 10.0, tau: float = 0.05, zmp_rms: float = 0.003,
                  load_rms: float = 0.07, confirm: float = 0.5, clear: float = 1.0,
                  min_share: float = 0.15, jit: bool | None = None):
         self.log = log if log is not None else FaultLog()
+        self._st = np.zeros(len(LC_SLOTS))
         self.dt = float(dt)
         self._a = 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * dt)  # low-pass of the high-pass
         self._b = 1.0 - math.exp(-dt / tau)
@@ -53,14 +62,26 @@ class LimitCycleMonitor:
         self.min_load = float(min_share) * float(weight)
         self.watch_loads = True
         self._jit = kernels.resolve(jit)
+        settings = {"a": self._a, "b": self._b, "zmp2": self._zmp2, "load2": self._load2,
+                    "min_load": self.min_load, "dt": self.dt, "confirm": self.confirm,
+                    "clear": self.clear}
+        for name, value in settings.items():
+            self._st[LC_SLOTS.index(name)] = value
         self.reset()
 
+    def _views(self) -> None:
+        """The filters' state: views of ``_st`` on the compiled path (`wbc.sensing.state`)."""
+        if self._jit:
+            self._slow, self._ms = self._st[0:5], self._st[5:10]
+
     def reset(self) -> None:
-        # low-passed: left x, y, right x, y, load difference (arrays for the compiled path)
+        # low-passed: left x, y, right x, y, load difference (views of _st on the compiled path)
         self._slow: list[float] | np.ndarray = [math.nan] * 5
         self._ms: list[float] | np.ndarray = [0.0] * 5
         if self._jit:
-            self._slow, self._ms = np.array(self._slow), np.array(self._ms)
+            self._st[0:5] = math.nan
+            self._st[5:10] = 0.0
+            self._views()
         self._above = 0.0
         self._below = 0.0
         self.active = False
@@ -94,12 +115,11 @@ class LimitCycleMonitor:
             return self.active
         left, right = zmp.zmp_left, zmp.zmp_right
         if self._jit and type(left) is np.ndarray and type(right) is np.ndarray:
-            min_load = self.min_load
-            level = limit_cycle_track(
-                self._slow, self._ms, left, right, bool(zmp.left_valid and zmp.w_left >= min_load),
-                bool(zmp.right_valid and zmp.w_right >= min_load), float(zmp.w_left - zmp.w_right),
-                bool(self.watch_loads), self._a, self._b, self._zmp2, self._load2)
-            return self._judge(t, level)
+            code = limit_cycle_tick(self._st, left, right, bool(zmp.left_valid),
+                                    bool(zmp.right_valid), float(zmp.w_left), float(zmp.w_right))
+            if code:
+                self.note(t, code)
+            return self.active
         for i, (valid, w, p) in enumerate(((zmp.left_valid, zmp.w_left, left),
                                            (zmp.right_valid, zmp.w_right, right))):
             if valid and w >= self.min_load:
@@ -126,11 +146,18 @@ class LimitCycleMonitor:
             self._above = 0.0
         if not self.active and self._above >= self.confirm:
             self.active = True
+            self.note(t, 1)
+        elif self.active and self._below >= self.clear:
+            self.active = False
+            self.note(t, 2)
+        return self.active
+
+    def note(self, t: float, code: int) -> None:
+        """Log what the judge decided at ``t``: 1 the fault opened, 2 it cleared."""
+        if code == 1:
             r = self.rms
             self.log.report(t, "limit_cycle", "forces",
                             f"sustained rocking: fast ZMP RMS up to {1e3 * max(r[:4]):.1f} mm, "
                             f"load difference RMS {r[4]:.0f} N", LIMIT_CYCLE_FALLBACK)
-        elif self.active and self._below >= self.clear:
-            self.active = False
+        else:
             self.log.clear(t, "limit_cycle", "forces")
-        return self.active
