@@ -45,21 +45,25 @@ import numpy as np
 
 from wbc import kernels
 from wbc.controller.controller import WholeBodyController
+from wbc.controller.fall import GRAVITY, FallDetector, support_polygon
+from wbc.controller.fall import _edges as _edges  # re-exported (tests)
+from wbc.controller.fall import _outside as _outside  # re-exported (tests)
 from wbc.controller.safety_tick import (
-    FALL_SLOTS,
+    CLOCK_SLOTS,
+    LAYOUT,
     POST_FALL_CHECK,
     POST_LC_CLEAR,
     POST_LC_OPEN,
-    SIZE,
-    offsets,
+    PRE_CLOCK_CLEAR,
+    PRE_FORCE_NEGATIVE,
+    PRE_LATENCY_CLEAR,
+    PRE_NOISE_CHECK,
     post_tick,
+    pre_tick,
 )
-from wbc.controller.support import _edges, _outside, support_polygon
 from wbc.exceptions import SafetyConfigError, WbcError
 from wbc.interface import RobotState
-from wbc.model.robot import SIDES
-from wbc.sensing import compiled as sensing_kernels
-from wbc.sensing.compiled import copy_finite, imu_up, support_check
+from wbc.sensing.compiled import copy_finite
 from wbc.sensing.limit_cycle import LimitCycleMonitor
 from wbc.sensing.plausibility import (
     EncoderPlausibility,
@@ -67,16 +71,14 @@ from wbc.sensing.plausibility import (
     ForcePlausibility,
     LatencyMonitor,
 )
-from wbc.sensing.state import Slot, rebind
+from wbc.sensing.state import OptionalSlot, Slot, pack
 from wbc.tasks.regulator import RegulatorGate
 
 __all__ = ["FallDetector", "SafetySupervisor", "Watchdog", "support_polygon"]
 
-GRAVITY = 9.81
 SAFE_STATE_ACTION = "controller stopped; q_ref held at the last command"
-_SHAPE3 = (3,)
 _F8 = np.dtype(np.float64)
-_NO_EDGES = np.zeros((0, 5))  # `support_check` without a cached polygon
+_UNSET = object()  # `step`: the load share not computed yet this tick
 
 
 #: faults during which the ZMP regulator is faded out (a command delay only beyond the
@@ -119,237 +121,6 @@ class Watchdog:
         }
 
 
-class FallDetector:
-    """Detects a fall from the IMU and the kinematics of the measured posture.
-
-    The "up" direction in the IMU frame is tracked by a complementary filter: the gyro rotates
-    it every tick, the accelerometer (specific force, +g upward at rest) pulls it back with time
-    constant ``tau`` [s] when its norm is within 30 % of g. Fallen: the torso tilt (IMU z from
-    up) above ``max_tilt`` [rad] (with ``relative_tilt``: above the tilt the posture explains),
-    or the CoM, projected along up onto the sole plane, more than
-    ``com_margin`` [m] outside the support polygon of the soles on the floor, either for
-    ``confirm`` [s]. Which soles are on the floor comes from the kinematics and the IMU alone
-    (the soles whose lowest corner along gravity is within 2 cm of the lowest), never from the
-    force sensors, which may be the faulty part. jit: the geometry in compiled calls
-    (``wbc.sensing.compiled.fall_geometry``, ``polygon_outside``; None: when numba is available), the
-    same to rounding, and the IMU filter (``wbc.sensing.compiled.imu_up``), bit for bit. The
-    tick count lives in the state array ``_st`` (`FALL_SLOTS`: the supervisor's compiled tick
-    counts it).
-    """
-
-    _tick = Slot(FALL_SLOTS.index("tick"), int)
-
-    def __init__(
-        self,
-        robot,
-        dt: float = 0.001,
-        *,
-        max_tilt: float = 0.5,
-        com_margin: float = 0.02,
-        confirm: float = 0.02,
-        tau: float = 1.0,
-        jit: bool | None = None,
-    ):
-        for name, v in (("max_tilt", max_tilt), ("com_margin", com_margin), ("confirm", confirm),
-                        ("tau", tau), ("dt", dt)):
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                raise SafetyConfigError(f"fall detector {name} must be finite and >= 0, got {v!r}")
-        self.robot = robot
-        self.dt = float(dt)
-        self.max_tilt = float(max_tilt)
-        #: judge the IMU tilt beyond the tilt the measured posture gives the IMU frame on flat
-        #: soles (a whole-body reach bends the trunk on purpose); False: the IMU tilt itself
-        self.relative_tilt = False
-        self.com_margin = float(com_margin)
-        self.contact_tol = 0.02
-        self.confirm_ticks = max(1, round(confirm / self.dt))
-        self.k = min(1.0, self.dt / tau) if tau > 0 else 1.0
-        length, width = robot.sole_size
-        self._corners = np.array(
-            [[0.5 * length, 0.5 * width], [0.5 * length, -0.5 * width],
-             [-0.5 * length, -0.5 * width], [-0.5 * length, 0.5 * width]]
-        )
-        self._imu = robot.imu_frame
-        self._R = np.zeros((3, 3))  # the IMU's rotation in the reference sole frame
-        self._st = np.zeros(len(FALL_SLOTS))
-        self._st[FALL_SLOTS.index("every")] = self.EVERY
-        self._jit = kernels.resolve(jit)
-        self.reset()
-
-    def reset(self, accel: np.ndarray | None = None) -> None:
-        """Start with up = the accelerometer direction (or IMU z)."""
-        self.up = [0.0, 0.0, 1.0]
-        if accel is not None:
-            a = [float(v) for v in accel]
-            n = math.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
-            if math.isfinite(n) and n > 0.5 * GRAVITY:
-                self.up = [a[0] / n, a[1] / n, a[2] / n]
-        self.tilt = math.acos(max(-1.0, min(1.0, self.up[2])))
-        self.com_outside = -math.inf
-        self._count = 0
-        self._tick = 0
-        self._hull: dict[tuple[bool, bool], np.ndarray] = {}
-        self._edges: dict[tuple[bool, bool], np.ndarray] = {}
-        self._hull_age = 0
-        self._key: tuple[bool, bool] = (True, True)  # the soles of the last support check
-        self.reason: str | None = None
-
-    #: the tilt and support checks run every this many ticks (the IMU filter every tick)
-    EVERY = 5
-
-    def _update_up(self, gyro: np.ndarray | None, accel: np.ndarray | None) -> None:
-        u0, u1, u2 = self.up
-        if (self._jit and type(gyro) is np.ndarray and type(accel) is np.ndarray
-                and gyro.shape == _SHAPE3 == accel.shape and gyro.dtype == accel.dtype == _F8):
-            self.up = list(imu_up(u0, u1, u2, gyro, accel, self.dt * self.EVERY,
-                                  min(1.0, self.k * self.EVERY), 0.7 * GRAVITY, 1.3 * GRAVITY))
-            return
-        if gyro is not None:
-            w0, w1, w2 = gyro.tolist() if type(gyro) is np.ndarray else (float(v) for v in gyro)
-            if math.isfinite(w0 + w1 + w2):
-                h = self.dt * self.EVERY  # d(up)/dt = -ω × up (a world vector in the IMU frame)
-                u0, u1, u2 = (u0 - h * (w1 * u2 - w2 * u1), u1 - h * (w2 * u0 - w0 * u2),
-                              u2 - h * (w0 * u1 - w1 * u0))
-        if accel is not None:
-            a0, a1, a2 = accel.tolist() if type(accel) is np.ndarray else (float(v) for v in accel)
-            n = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-            if math.isfinite(n) and 0.7 * GRAVITY < n < 1.3 * GRAVITY:
-                kk = min(1.0, self.k * self.EVERY)
-                k = kk / n
-                u0 += k * a0 - kk * u0
-                u1 += k * a1 - kk * u1
-                u2 += k * a2 - kk * u2
-        n = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-        if math.isfinite(n) and n > 0:
-            self.up = [u0 / n, u1 / n, u2 / n]
-
-    def _feet_down(self, kin, up: np.ndarray) -> tuple[bool, bool]:
-        """Which soles are on the floor, from the kinematics and the IMU alone: the ones whose
-        lowest corner (along gravity) is within ``contact_tol`` of the lowest corner of both."""
-        lows = []
-        for side in SIDES:
-            R, p = kin.sole_pose(side)
-            heights = (self._corners @ R[:, :2].T + p) @ up  # the corners along gravity
-            lows.append(float(heights.min()))
-        low = min(lows)
-        return (lows[0] - low < self.contact_tol, lows[1] - low < self.contact_tol)
-
-    def _support(self, kin, loaded: tuple[bool, bool]) -> np.ndarray:
-        """The support polygon of the ``loaded`` soles (cached, rebuilt every 100 ticks)."""
-        if not any(loaded):
-            loaded = (True, True)
-        hull = self._hull.get(loaded)
-        if hull is None or self._hull_age >= 100:
-            if self._hull_age >= 100:
-                self._hull.clear()
-                self._edges.clear()
-                self._hull_age = 0
-            pts = []
-            for side, use in zip(SIDES, loaded, strict=True):
-                if use:
-                    R, p = kin.sole_pose(side)
-                    pts.append(self._corners @ R[:2, :2].T + p[:2])
-            hull = support_polygon(np.vstack(pts))
-            self._hull[loaded] = hull
-        return hull
-
-    def _support_edges(self, kin, loaded: tuple[bool, bool]) -> np.ndarray:
-        """The edges ``(ax, ay, ex, ey, |e|)`` of `_support`'s polygon (`polygon_outside`)."""
-        hull = self._support(kin, loaded)
-        key = loaded if any(loaded) else (True, True)
-        edges = self._edges.get(key)
-        if edges is None:
-            edges = _edges(hull)
-            self._edges[key] = edges
-        return edges
-
-    def update(
-        self,
-        kin,
-        gyro: np.ndarray | None,
-        accel: np.ndarray | None,
-        loaded: Any = None,
-    ) -> str | None:
-        """One tick (after the controller's kinematics update); the fall reason or None.
-
-        Every `EVERY` ticks the IMU filter advances by ``EVERY · dt`` (the gyro held over that
-        time) and the tilt and the support polygon are checked. loaded: which soles carry load,
-        ``(left, right)`` or a callable returning it; None: from the kinematics and the IMU."""
-        self._tick += 1
-        if self._tick % self.EVERY:
-            return None
-        return self.check(kin, gyro, accel, loaded)
-
-    def check(self, kin, gyro: np.ndarray | None, accel: np.ndarray | None,
-              loaded: Any = None) -> str | None:
-        """The check `update` runs every `EVERY` ticks (the tick already counted)."""
-        self._update_up(gyro, accel)
-        self._hull_age += self.EVERY
-        up = self.up
-        self.tilt = math.acos(max(-1.0, min(1.0, up[2])))
-        reason = None
-        excess = self.tilt
-        if self.relative_tilt and self._imu is not None:  # beyond what the posture explains
-            excess -= math.acos(max(-1.0, min(1.0, float(kin.frame_pose(self._imu)[0][2, 2]))))
-        if excess > self.max_tilt:
-            reason = (f"torso tilt {self.tilt:.2f} rad > {self.max_tilt:.2f} rad (IMU)"
-                      + (" beyond the posture's" if self.relative_tilt else ""))
-        elif self._imu is not None and self._jit:
-            reason = self._check_support(kin, loaded)
-        elif self._imu is not None:
-            R_imu = kin.frame_pose(self._imu)[0]
-            g = R_imu @ np.array(up)  # up in the reference sole frame
-            c = kin.com()
-            if g[2] > 0.2:
-                s = c[2] / g[2]
-                x, y = c[0] - s * g[0], c[1] - s * g[1]
-                if loaded is None:
-                    feet = self._feet_down(kin, g)
-                else:
-                    feet = tuple(loaded() if callable(loaded) else loaded)
-                self.com_outside = _outside(self._support(kin, feet), x, y)
-                if self.com_outside > self.com_margin:
-                    reason = (f"CoM {100 * self.com_outside:.1f} cm outside the support polygon "
-                              "(projected along gravity)")
-            else:
-                reason = "the sole plane is more than 78 deg from horizontal"
-        self._count = self._count + self.EVERY if reason else 0
-        if self._count >= self.confirm_ticks:
-            self.reason = reason
-            return reason
-        return None
-
-    def _check_support(self, kin, loaded: Any) -> str | None:
-        """The support check of `update` with the compiled geometry, in one call
-        (`wbc.sensing.compiled.support_check`) while the soles down keep their polygon."""
-        ops = kin.rotation_operands(self._imu)
-        R_l, p_l = kin.sole_pose("left")
-        R_r, p_r = kin.sole_pose("right")
-        R_f, R_ref = (kin.frame_pose(self._imu)[0], R_l) if ops is None else ops
-        key = self._key
-        edges = self._edges.get(key) if loaded is None and self._hull_age < 100 else None
-        if edges is None:
-            edges, key = _NO_EDGES, (False, False)
-        u0, u1, u2 = self.up
-        code, x, y, left, right, outside = support_check(
-            self._R, ops is not None, R_f, R_ref, u0, u1, u2, kin.com(), R_l, p_l, R_r, p_r, self._corners,
-            self.contact_tol, edges, key[0], key[1])
-        if code == 0:
-            return "the sole plane is more than 78 deg from horizontal"
-        if code == 1:
-            if loaded is None:
-                feet = (bool(left), bool(right))
-            else:
-                feet = tuple(loaded() if callable(loaded) else loaded)
-            outside = sensing_kernels.polygon_outside(self._support_edges(kin, feet), x, y)
-            self._key = feet if any(feet) else (True, True)
-        self.com_outside = outside
-        if self.com_outside > self.com_margin:
-            return (f"CoM {100 * self.com_outside:.1f} cm outside the support polygon "
-                    "(projected along gravity)")
-        return None
-
-
 class SafetySupervisor:
     """The controller with its inputs checked, a fall detector, a safe state and a watchdog.
 
@@ -359,7 +130,13 @@ class SafetySupervisor:
     `FallDetector`; checks: False turns every plausibility check off (the controller gets the
     raw readings; fall detection and the watchdog stay). nominal_delay [ticks]: the plant's
     known command delay (its profile's ``command_delay``), expected by the latency check.
+    The clock and the monitors keep their state in one packed array
+    (`wbc.controller.safety_tick.LAYOUT`): a tick with nothing to report is two compiled calls.
     """
+
+    t_prev = OptionalSlot(CLOCK_SLOTS.index("t_prev"), CLOCK_SLOTS.index("has_t_prev"))
+    elapsed = Slot(CLOCK_SLOTS.index("elapsed"))
+    _on_time = Slot(CLOCK_SLOTS.index("on_time"), int)
 
     def __init__(
         self,
@@ -375,6 +152,7 @@ class SafetySupervisor:
         nominal_delay: int = 0,
     ):
         self.controller = controller
+        self._st = np.zeros(len(CLOCK_SLOTS))
         robot = controller.robot
         self.robot = robot
         self.dt = controller.dt
@@ -401,11 +179,9 @@ class SafetySupervisor:
         self.watchdog = Watchdog(self.dt if budget is None else budget)
         self.q_ref = robot.posture()
         self._jit = kernels.resolve(controller.jit)
-        # the monitors' state packed in one array (`wbc.controller.safety_tick`)
-        self._S = np.zeros(SIZE)
-        for name, part in offsets().items():
-            rebind(getattr(self, name), self._S[part])
-        self._fused = self._jit and self.limit_cycle._jit
+        self._st[CLOCK_SLOTS.index("dt")] = self.dt
+        self._st[CLOCK_SLOTS.index("n")] = robot.n
+        self._st[CLOCK_SLOTS.index("channels")] = self.forces._prev_a.size
         self.safe_state: dict[str, Any] | None = None
         self.t_prev: float | None = None
         self.elapsed = self.dt
@@ -415,6 +191,10 @@ class SafetySupervisor:
         self.last_controller_s = 0.0
         self._alpha: float | None = None
         self._alpha_age = 0
+        # the clock's and the monitors' state packed in one array (`safety_tick.LAYOUT`)
+        self._S = pack([(getattr(self, owner) if owner else self, name) for owner, name in LAYOUT])
+        self._fused = self._jit and all(m._jit for m in (
+            self.limit_cycle, self.latency, self.encoders, self.forces))
 
     # ------------------------------------------------------------------------------------
     def reset(self, state: RobotState, t: float | None = None, **controller_reset: Any) -> None:
@@ -473,32 +253,40 @@ class SafetySupervisor:
         if self.t_prev is None:
             self.reset(state, t)
         log = self.faults
-        # 1. the clock
-        elapsed = t - self.t_prev
-        self.elapsed = elapsed
-        self.t_prev = t
-        if elapsed > 1.5 * self.dt:
-            self.late_ticks += 1
-            self._on_time = 0
-            log.report(t, "tick_late", "clock",
-                       f"tick {1000 * elapsed:.1f} ms after the previous one "
-                       f"({round(elapsed / self.dt) - 1} periods missed)",
-                       "the controller integrates over the real elapsed time; the command "
-                       "stays rate-limited per tick")
-        else:
-            self._on_time += 1
-            if self._on_time == 1000:
-                log.clear(t, "tick_late", "clock")
-        if self.safe_state is not None:
-            self._finish(t, c0)
-            return self.q_ref
-        # 2.-4. inputs
         q, forces = state.q, state.forces
-        if self.checks:
-            if echo is not None:
-                self.latency.update(t, echo)
-            q = self.encoders.update(t, q)
-            forces = self.forces.update(t, forces, self._alpha_kin(), upright=self.fall.tilt < 0.3)
+        alpha: Any = _UNSET
+        pre = 0
+        if (self._fused and self.checks and self.safe_state is None and type(echo) is np.ndarray
+                and type(q) is np.ndarray and type(forces) is dict and not self.forces._causes):
+            fl, fr = forces.get("left"), forces.get("right")
+            if (type(fl) is np.ndarray and type(fr) is np.ndarray and fl.dtype is _F8
+                    and fr.dtype is _F8 and q.dtype is _F8 and echo.dtype is _F8 and fl.ndim == 1
+                    and fr.ndim == 1 and q.ndim == 1 and echo.ndim == 1):
+                # 1.-4. in one call (`pre_tick`) when nothing is to report; else the reference
+                alpha = self._alpha_kin()
+                pre = pre_tick(self._S, t, q, echo, fl, fr, math.nan if alpha is None else alpha,
+                               self.fall.tilt < 0.3)
+        if pre:
+            if pre & PRE_CLOCK_CLEAR:
+                log.clear(t, "tick_late", "clock")
+            if pre & PRE_LATENCY_CLEAR and log.active:
+                log.clear(t, "control_delay", "command")
+                log.clear(t, "command_mismatch", "command")
+            encoders = self.encoders
+            if pre & PRE_NOISE_CHECK:
+                encoders._check_noise(t, encoders.noise_worst)
+            q = encoders.output()
+            forces = self.forces.quiet_result(forces, 2 if pre & PRE_FORCE_NEGATIVE else 1)
+        else:
+            if not self._inputs_reference(t, c0):
+                return self.q_ref
+            if self.checks:
+                if echo is not None:
+                    self.latency.update(t, echo)
+                q = self.encoders.update(t, q)
+                if alpha is _UNSET:
+                    alpha = self._alpha_kin()
+                forces = self.forces.update(t, forces, alpha, upright=self.fall.tilt < 0.3)
         if self.gate is not None:
             off_faults = self.off_faults
             off = bool(log.active) and any(
@@ -537,6 +325,30 @@ class SafetySupervisor:
             self.latency.sent(self.q_ref)
         self._finish(t, c0)
         return self.q_ref
+
+    def _inputs_reference(self, t: float, c0: float) -> bool:
+        """The clock of `step` (what `pre_tick` does for it); False in the safe state (the
+        tick is over)."""
+        log = self.faults
+        elapsed = t - self.t_prev
+        self.elapsed = elapsed
+        self.t_prev = t
+        if elapsed > 1.5 * self.dt:
+            self.late_ticks += 1
+            self._on_time = 0
+            log.report(t, "tick_late", "clock",
+                       f"tick {1000 * elapsed:.1f} ms after the previous one "
+                       f"({round(elapsed / self.dt) - 1} periods missed)",
+                       "the controller integrates over the real elapsed time; the command "
+                       "stays rate-limited per tick")
+        else:
+            self._on_time += 1
+            if self._on_time == 1000:
+                log.clear(t, "tick_late", "clock")
+        if self.safe_state is not None:
+            self._finish(t, c0)
+            return False
+        return True
 
     def _controller_fault(self, t: float, code: str) -> None:
         self.faults.report(t, code, "controller", "reported by WholeBodyController.step",

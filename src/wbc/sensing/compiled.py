@@ -17,8 +17,23 @@ import numpy as np
 
 from wbc.kernels import njit
 
-__all__ = ["FORCE_PARAMS", "FORCE_SLOTS", "LATENCY_SLOTS", "LC_SLOTS", "copy_finite", "echo_lag",
-           "force_quiet", "imu_up", "limit_cycle_tick", "limit_cycle_track", "support_check"]
+__all__ = [
+    "ENCODER_ROWS",
+    "ENCODER_SLOTS",
+    "FALL_SLOTS",
+    "FORCE_PARAMS",
+    "FORCE_SLOTS",
+    "LATENCY_SLOTS",
+    "LC_SLOTS",
+    "copy_finite",
+    "echo_lag",
+    "fall_check",
+    "force_quiet",
+    "imu_up",
+    "limit_cycle_tick",
+    "limit_cycle_track",
+    "support_check",
+]
 
 #: the slots of `ForcePlausibility`'s state array (counters and flags as floats, exact)
 FORCE_SLOTS = ("has_prev", "has_total", "total_lp", "has_alpha", "alpha_lp", "alpha_kin_lp",
@@ -34,8 +49,25 @@ LC_SLOTS = ("slow", "slow1", "slow2", "slow3", "slow4", "ms", "ms1", "ms2", "ms3
 (_LC_ABOVE, _LC_BELOW, _LC_ACTIVE, _LC_WATCH, _LC_A, _LC_B, _LC_ZMP2, _LC_LOAD2, _LC_MIN_LOAD,
  _LC_DT, _LC_CONFIRM, _LC_CLEAR) = range(10, len(LC_SLOTS))
 #: the slots of `LatencyMonitor`'s state array: the ring of commands sent (its newest row, how
-#: many were sent, its depth)
-LATENCY_SLOTS = ("head", "count", "depth")
+#: many were sent, its depth), the tick count, the last lag and the worst (each with a
+#: has-value flag), the judge's counters, then its settings
+LATENCY_SLOTS = ("head", "count", "depth", "tick", "lag", "has_lag", "worst", "has_worst", "late",
+                 "lost", "ok", "expected", "excess", "tol", "every")
+#: the slots of `EncoderPlausibility`'s state array: its counters and flags, then its settings
+ENCODER_SLOTS = ("h", "ticks", "noisy", "quiet", "filtering", "rejecting", "spikes_open",
+                 "started", "worst", "threshold", "clear", "scale", "margin", "sigmas", "every")
+#: the rows of `EncoderPlausibility`'s array ``_rows`` (n columns: one per joint)
+ENCODER_ROWS = ("accepted", "hist0", "hist1", "hist2", "since", "var", "band", "step", "filtered")
+#: the slots of `FallDetector`'s state array: its tick count, how many ticks between checks, the
+#: up vector, the IMU filter's step [s], gain and accepted norms, the tilt limit, the contact
+#: tolerance, the tilt, the CoM outside the polygon [m], then `fall_check`'s inputs and outputs
+FALL_SLOTS = ("tick", "every", "up0", "up1", "up2", "h", "kk", "lo", "hi", "max_tilt", "tol",
+              "tilt", "com_outside", "rotate", "key_l", "key_r", "x", "y", "left", "right")
+(_FA_UP, _FA_H, _FA_KK, _FA_LO, _FA_HI, _FA_MAX_TILT, _FA_TOL, _FA_TILT, _FA_OUTSIDE, _FA_ROTATE,
+ _FA_KEY_L, _FA_KEY_R, _FA_X, _FA_Y, _FA_LEFT, _FA_RIGHT) = (
+    FALL_SLOTS.index(name) for name in ("up0", "h", "kk", "lo", "hi", "max_tilt", "tol", "tilt",
+                                        "com_outside", "rotate", "key_l", "key_r", "x", "y",
+                                        "left", "right"))
 #: the order of `force_quiet`'s parameter array
 FORCE_PARAMS = ("negative_limit", "max_force", "a", "weight", "total_low", "total_high",
                 "total_ticks", "swap_ticks")
@@ -491,3 +523,32 @@ def polygon_outside(edges, x, y):
             worst = d
     return worst
 
+
+@njit
+def fall_check(st, gyro, accel, R_f, R_ref, com, R_l, p_l, R_r, p_r, corners, R, edges):
+    """The check of `FallDetector.update` (every few ticks) on its state ``st`` (`FALL_SLOTS`):
+    the IMU filter (`imu_up`), the tilt, and unless it exceeds the limit the support check
+    (`support_check`, the rotation's ``rotate`` and the soles' ``key`` from ``st``). Returns 3
+    when the tilt exceeds the limit, else `support_check`'s code; code 2 sets the CoM's
+    distance outside the polygon, codes 1 and 2 ``x``, ``y`` and the soles down."""
+    u0, u1, u2 = imu_up(st[_FA_UP], st[_FA_UP + 1], st[_FA_UP + 2], gyro, accel, st[_FA_H],
+                        st[_FA_KK], st[_FA_LO], st[_FA_HI])
+    st[_FA_UP] = u0
+    st[_FA_UP + 1] = u1
+    st[_FA_UP + 2] = u2
+    c = u2 if u2 < 1.0 else 1.0  # Python's min(1.0, u2), then max(-1.0, .)
+    tilt = math.acos(c if c > -1.0 else -1.0)
+    st[_FA_TILT] = tilt
+    if tilt > st[_FA_MAX_TILT]:
+        return 3
+    code, x, y, left, right, outside = support_check(
+        R, st[_FA_ROTATE] != 0.0, R_f, R_ref, u0, u1, u2, com, R_l, p_l, R_r, p_r, corners,
+        st[_FA_TOL], edges, st[_FA_KEY_L] != 0.0, st[_FA_KEY_R] != 0.0)
+    if code != 0:
+        st[_FA_X] = x
+        st[_FA_Y] = y
+        st[_FA_LEFT] = 1.0 if left else 0.0
+        st[_FA_RIGHT] = 1.0 if right else 0.0
+    if code == 2:
+        st[_FA_OUTSIDE] = outside
+    return code

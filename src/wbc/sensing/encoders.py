@@ -10,8 +10,12 @@ import numpy as np
 from wbc import kernels
 from wbc.exceptions import SafetyConfigError
 from wbc.sensing import compiled as sensing_kernels
+from wbc.sensing.compiled import ENCODER_ROWS, ENCODER_SLOTS
 from wbc.sensing.faultlog import FaultLog
+from wbc.sensing.state import Slot
 from wbc.validation import real
+
+_SLOT = ENCODER_SLOTS.index
 
 
 class EncoderPlausibility:
@@ -26,8 +30,21 @@ class EncoderPlausibility:
     HOAP-3 plant (extra white encoder noise of 5e-5 rad: stands, recovers from 1 N·s in 0.3 s;
     1e-4 rad: the weight jitters ±8 N between the feet, a limit cycle by the run's criterion),
     and above what the plant's own 1/209° quantisation reads as (never reported standing or
-    squatting); noise_clear: half of it.
+    squatting); noise_clear: half of it. The counters, flags and settings live in the state
+    array ``_st`` (`ENCODER_SLOTS`), the per-joint vectors in the rows of ``_rows``
+    (`ENCODER_ROWS`), for the supervisor's compiled tick.
     """
+
+    _h = Slot(_SLOT("h"), int)
+    _ticks = Slot(_SLOT("ticks"), int)
+    _noisy = Slot(_SLOT("noisy"), int)
+    _quiet = Slot(_SLOT("quiet"), int)
+    filtering = Slot(_SLOT("filtering"), bool)
+    _rejecting = Slot(_SLOT("rejecting"), bool)
+    _spikes_open = Slot(_SLOT("spikes_open"), int)
+    _started = Slot(_SLOT("started"), bool)
+    #: the worst noise std [rad] of the supervisor's compiled noise estimate, for its check
+    noise_worst = Slot(_SLOT("worst"))
 
     def __init__(
         self,
@@ -52,9 +69,12 @@ class EncoderPlausibility:
         self.n = vmax.size
         self.dt = real(dt, "dt [s]", SafetyConfigError, minimum=0.0, strict=True)
         self.names = tuple(names) if names is not None else tuple(f"joint {i}" for i in range(self.n))
+        self._st = np.zeros(len(ENCODER_SLOTS))
+        self._rows = np.zeros((len(ENCODER_ROWS), self.n))
+        self._views()
         self.log = log if log is not None else FaultLog()
         speed_factor = real(speed_factor, "speed_factor", SafetyConfigError, minimum=0.0, strict=True)
-        self._step = vmax * self.dt * speed_factor
+        self._step[:] = vmax * self.dt * speed_factor
         self.margin = real(margin, "margin [rad]", SafetyConfigError, minimum=0.0)
         self.noise_sigmas = real(noise_sigmas, "noise_sigmas", SafetyConfigError, minimum=0.0)
         self.noise_threshold = real(noise_threshold, "noise_threshold [rad]", SafetyConfigError, minimum=0.0,
@@ -67,16 +87,16 @@ class EncoderPlausibility:
         self._f = 0.0 if filter_hz is None else -math.expm1(-2.0 * math.pi * self.filter_hz * self.dt)
         recover_time = real(recover_time, "recover_time [s]", SafetyConfigError, minimum=0.0, strict=True)
         self.recover_ticks = max(1, round(recover_time / self.dt))
-        self.accepted = np.zeros(self.n)
-        self._hist = np.zeros((3, self.n))  # the last three accepted readings (ring)
+        self._since[:] = 1.0
         self._h = 0
-        self._since = np.ones(self.n)
-        self._var = np.zeros(self.n)
-        self._band = np.zeros(self.n)
         self._d = np.zeros(self.n)
         self._ok = np.zeros(self.n, dtype=bool)
         self._s2 = np.zeros(self.n)
-        self.filtered = np.zeros(self.n)
+        settings = {"threshold": self.noise_threshold, "clear": self.noise_clear,
+                    "scale": self._b * self.NOISE_EVERY, "margin": self.margin,
+                    "sigmas": self.noise_sigmas, "every": self.NOISE_EVERY}
+        for name, value in settings.items():
+            self._st[_SLOT(name)] = value
         self.filtering = False
         self._rejecting = False
         self._spikes_open = 0
@@ -86,6 +106,15 @@ class EncoderPlausibility:
         self._started = False
         self._jit = kernels.resolve(jit)
         self._set_band()
+
+    def _views(self) -> None:
+        """The per-joint vectors: views of the rows of ``_rows`` (`wbc.sensing.state`); the
+        last three accepted readings (a ring of rows ``hist0..2``)."""
+        rows = self._rows
+        (self.accepted, self._since, self._var, self._band, self._step,
+         self.filtered) = (rows[ENCODER_ROWS.index(name)] for name in (
+             "accepted", "since", "var", "band", "step", "filtered"))
+        self._hist = rows[1:4]
 
     @property
     def noise_fallback(self) -> str:
@@ -158,6 +187,10 @@ class EncoderPlausibility:
             self._noise(t, h)
         if self._spikes_open:
             self._clear_spikes(t, ok)
+        return self.output()
+
+    def output(self) -> np.ndarray:
+        """The end of `update`: the accepted reading, or (noise filtered) its low-pass."""
         if self.filtering and self.filter_hz is not None:
             if self._jit:
                 sensing_kernels.lowpass_toward(self.filtered, self.accepted, self._f)

@@ -8,7 +8,9 @@ import numpy as np
 from wbc import kernels
 from wbc.sensing.compiled import LATENCY_SLOTS, echo_lag
 from wbc.sensing.faultlog import FaultLog
-from wbc.sensing.state import Slot
+from wbc.sensing.state import OptionalSlot, Slot
+
+_SLOT = LATENCY_SLOTS.index
 
 DELAY_FALLBACK = ("ZMP regulator faded out (the delay exceeds the margin its gains were "
                   "designed for: it would oscillate)")
@@ -27,8 +29,15 @@ class LatencyMonitor:
     state array ``_st`` (`LATENCY_SLOTS`), for the supervisor's compiled tick.
     """
 
-    _head = Slot(LATENCY_SLOTS.index("head"), int)
-    _count = Slot(LATENCY_SLOTS.index("count"), int)
+    _head = Slot(_SLOT("head"), int)
+    _count = Slot(_SLOT("count"), int)
+    _tick = Slot(_SLOT("tick"), int)
+    lag = OptionalSlot(_SLOT("lag"), _SLOT("has_lag"), int)
+    #: the largest lag since a delay was detected (None: no delay detected)
+    worst = OptionalSlot(_SLOT("worst"), _SLOT("has_worst"), int)
+    _late = Slot(_SLOT("late"), int)
+    _lost = Slot(_SLOT("lost"), int)
+    _ok = Slot(_SLOT("ok"), int)
 
     def __init__(
         self,
@@ -52,13 +61,14 @@ class LatencyMonitor:
         self.confirm = int(confirm)
         self.tol = float(tol)
         self._st = np.zeros(len(LATENCY_SLOTS))
-        self._st[LATENCY_SLOTS.index("depth")] = self.depth
+        for name in ("depth", "expected", "excess", "tol"):
+            self._st[_SLOT(name)] = getattr(self, name)
+        self._st[_SLOT("every")] = self.EVERY
         self._sent = np.zeros((self.depth, self.n))
         self._count = 0
         self._head = -1
-        self.lag: int | None = None
-        #: the largest lag since a delay was detected (None: no delay detected)
-        self.worst: int | None = None
+        self.lag = None
+        self.worst = None
         self._tick = 0
         self._late = 0
         self._lost = 0

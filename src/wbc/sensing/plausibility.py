@@ -243,6 +243,17 @@ class ForcePlausibility:
         if vals is not None:
             self._prev_a[:] = vals
 
+    def quiet_result(self, forces: dict[str, np.ndarray], code: int) -> Mapping[str, np.ndarray]:
+        """What `update` returns after the compiled quiet tick (`force_quiet`'s nonzero
+        ``code``): both feet kept; the readings, those below 0 N passed on as 0 N."""
+        dropped = self.dropped
+        dropped["left"] = dropped["right"] = False
+        if code == 1:
+            return forces
+        fl, fr = forces["left"], forces["right"]
+        return {"left": np.maximum(fl, 0.0) if fl.min() < 0.0 else fl,
+                "right": np.maximum(fr, 0.0) if fr.min() < 0.0 else fr}
+
     # -- helpers ---------------------------------------------------------------------------
     def _channel(self, i: int) -> str:
         side = SIDES[0] if i < self.n[0] else SIDES[1]
@@ -282,12 +293,7 @@ class ForcePlausibility:
                 code = force_quiet(fl, fr, self._prev_a, self._st, self._p,
                                    math.nan if alpha_kin is None else alpha_kin, upright)
                 if code:
-                    dropped = self.dropped
-                    dropped["left"] = dropped["right"] = False
-                    if code == 1:
-                        return forces
-                    return {"left": np.maximum(fl, 0.0) if fl.min() < 0.0 else fl,
-                            "right": np.maximum(fr, 0.0) if fr.min() < 0.0 else fr}
+                    return self.quiet_result(forces, code)
         try:
             fl, fr = forces["left"], forces["right"]
             vl, vr = _floats(fl), _floats(fr)
