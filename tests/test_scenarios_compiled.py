@@ -9,8 +9,17 @@ import numpy as np
 import pytest
 
 from wbc import kernels
+from wbc.model import load_robot
 from wbc.scenarios import runner
-from wbc.scenarios.compiled import PAIRWISE_FROM, REC_COLUMNS, norm_mode, positive_sum, record_tick
+from wbc.scenarios.compiled import (
+    PAIRWISE_FROM,
+    REC_COLUMNS,
+    norm_mode,
+    positive_sum,
+    record_tick,
+    record_tick_shared,
+    shared_zmp_buffer,
+)
 from wbc.scenarios.runner import _load, run_scenario
 from wbc.scenarios.scenario import Scenario
 
@@ -92,6 +101,40 @@ def test_record_tick_matches_the_numpy_path_bit_for_bit() -> None:
         assert out == ref
         np.testing.assert_array_equal(cmd_a, cmd_b)
     np.testing.assert_array_equal(rec_a, rec_b)
+
+
+def test_record_tick_shared_is_record_tick_on_the_shared_measurement() -> None:
+    from wbc.sensing.zmp import ZmpEstimator
+
+    robot = load_robot("hoap3")
+    est = ZmpEstimator(robot.feet["left"].sensor_xy, robot.feet["right"].sensor_xy)
+    rng = np.random.default_rng(4)
+    n = robot.n
+    cmd_a = np.vstack([-np.ones(n), np.ones(n), np.full(n, 0.01), np.zeros(n), np.zeros(n)])
+    cmd_a[4, :2] = 1e-12, bool(norm_mode())
+    cmd_b = cmd_a.copy()
+    rec_a = np.full((100, len(REC_COLUMNS)), np.nan)
+    rec_b = rec_a.copy()
+    R = np.eye(3)
+    for k in range(100):
+        f = np.abs(rng.standard_normal(8)) * (0.0 if k % 9 == 4 else 20.0)
+        if k % 7 == 3:
+            f[:4] = 0.0  # the left foot unloaded
+        zmp = est.update_shared(f[:4], f[4:], R, R)
+        buf = shared_zmp_buffer(zmp)
+        assert buf is not None
+        q = cmd_a[3] + rng.standard_normal(n) * 0.006
+        com_e, feet_e = rng.standard_normal(3), rng.standard_normal(6)
+        out = record_tick_shared(rec_a, k, 0.001 * k, 3.5, 2.5, q, cmd_a, com_e, feet_e, buf,
+                                 zmp.valid + 2 * zmp.left_valid + 4 * zmp.right_valid)
+        ref = record_tick(rec_b, k, 0.001 * k, 3.5, 2.5, q, cmd_b, 1e-12, com_e, feet_e, True,
+                          zmp.error, zmp.zmp_left, zmp.zmp_right, zmp.valid, zmp.left_valid,
+                          zmp.right_valid, bool(norm_mode()))
+        assert out == ref
+    np.testing.assert_array_equal(rec_a, rec_b)
+    np.testing.assert_array_equal(cmd_a[:4], cmd_b[:4])
+    assert shared_zmp_buffer(est.update(f[:4], f[4:], R, R)) is not None  # a copy, same layout
+    assert shared_zmp_buffer(est.update(f[:4], f[4:])) is None  # separate arrays
 
 
 def test_the_compiled_record_gives_the_run_of_the_numpy_record(monkeypatch) -> None:

@@ -264,8 +264,7 @@ class SafetySupervisor:
                     and fr.ndim == 1 and q.ndim == 1 and echo.ndim == 1):
                 # 1.-4. in one call (`pre_tick`) when nothing is to report; else the reference
                 alpha = self._alpha_kin()
-                pre = pre_tick(self._S, t, q, echo, fl, fr, math.nan if alpha is None else alpha,
-                               self.fall.tilt < 0.3)
+                pre = pre_tick(self._S, t, q, echo, fl, fr, math.nan if alpha is None else alpha)
         if pre:
             if pre & PRE_CLOCK_CLEAR:
                 log.clear(t, "tick_late", "clock")

@@ -87,6 +87,7 @@ _HEAD = _LAT0 + LATENCY_SLOTS.index("head")
 _COUNT = _LAT0 + LATENCY_SLOTS.index("count")
 _DEPTH = _LAT0 + LATENCY_SLOTS.index("depth")
 _TICK = _FALL0 + FALL_SLOTS.index("tick")
+_TILT = _FALL0 + FALL_SLOTS.index("tilt")
 _EVERY = _FALL0 + FALL_SLOTS.index("every")
 
 _L_TICK, _L_LAG, _L_HAS_LAG, _L_HAS_WORST, _L_LATE, _L_LOST, _L_OK, _L_EXPECTED, _L_EXCESS, \
@@ -110,11 +111,12 @@ PRE_CLOCK_CLEAR, PRE_LATENCY_CLEAR, PRE_NOISE_CHECK, PRE_FORCE_NEGATIVE = 2, 4, 
 
 
 @njit
-def pre_tick(S, t, q, echo, fl, fr, alpha_kin, upright):
+def pre_tick(S, t, q, echo, fl, fr, alpha_kin):
     """Before the controller's tick at ``t`` [s]: the clock, the latency monitor on the servos'
     ``echo``, the encoders on ``q``, the force sensors on ``fl``, ``fr`` (``alpha_kin`` NaN for
-    None; ``upright`` as `ForcePlausibility.update` takes them). Returns 0 with nothing changed
-    when the tick needs a monitor's own code, else 1 with the `PRE_*` flags."""
+    None; upright: the fall detector's tilt below 0.3 rad, as the supervisor gives
+    `ForcePlausibility.update`). Returns 0 with nothing changed when the tick needs a
+    monitor's own code, else 1 with the `PRE_*` flags."""
     n = int(S[_N])
     k = int(S[_CHANNELS])
     if q.shape[0] != n or echo.shape[0] != n or S[_HAS_T_PREV] == 0.0:
@@ -148,7 +150,7 @@ def pre_tick(S, t, q, echo, fl, fr, alpha_kin, upright):
             return 0
     # the forces (changes their state only when quiet: the last check)
     code_f = force_quiet(fl, fr, S[_VAR0 : _VAR0 + k], S[_F_ST0:_F_ST1], S[_F_P0:_F_P1],
-                         alpha_kin, upright)
+                         alpha_kin, S[_TILT] < 0.3)
     if code_f == 0:
         return 0
     code = 1 if code_f == 1 else 1 | PRE_FORCE_NEGATIVE

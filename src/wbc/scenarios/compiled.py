@@ -18,7 +18,8 @@ import numpy as np
 from wbc.controller.compiled import command_check
 from wbc.kernels import HAVE_NUMBA, njit
 
-__all__ = ["PAIRWISE_FROM", "REC_COLUMNS", "norm_mode", "positive_sum", "record_tick"]
+__all__ = ["PAIRWISE_FROM", "REC_COLUMNS", "norm_mode", "positive_sum", "record_tick",
+           "record_tick_shared", "shared_zmp_buffer"]
 
 #: NumPy sums this many elements or more pairwise (eight accumulators), fewer left to right:
 #: `positive_sum` is its equal only below
@@ -96,6 +97,33 @@ def record_tick(rec, k, t, tick_us, ctrl_us, q_ref, cmd, tol, com_e, feet_e, has
         r[11] = zr[0] if right_valid else math.nan
         r[12] = zr[1] if right_valid else math.nan
     return finite, bad, ce, fp, fo
+
+
+@njit
+def record_tick_shared(rec, k, t, tick_us, ctrl_us, q_ref, cmd, com_e, feet_e, z, flags):
+    """`record_tick` with fewer arguments: the tolerance and the norms' mode in ``cmd``'s
+    fifth row (``[tol, fused, ...]``), the measurement as its buffer ``z`` (9,) (each foot's
+    ZMP at 0 and 3, the weighted error at 7: `shared_zmp_buffer`) and its flags ``flags``
+    (valid + 2 left valid + 4 right valid)."""
+    return record_tick(rec, k, t, tick_us, ctrl_us, q_ref, cmd, cmd[4, 0], com_e, feet_e, True,
+                       z[7:9], z[0:2], z[3:5], flags & 1 != 0, flags & 2 != 0, flags & 4 != 0,
+                       cmd[4, 1] != 0.0)
+
+
+def shared_zmp_buffer(zmp) -> np.ndarray | None:
+    """The (9,) float buffer whose elements 0-1, 3-4, 7-8 are ``zmp``'s left and right ZMP and
+    its error (the estimator's shared measurement, `wbc.sensing.zmp.ZmpEstimator.update_shared`),
+    or None when its arrays are not such views (`record_tick_shared` needs them)."""
+    base = getattr(zmp.error, "base", None)
+    if not (type(base) is np.ndarray and base.shape == (9,) and base.dtype == np.float64
+            and base.flags.c_contiguous):
+        return None
+    start = base.__array_interface__["data"][0]
+    for a, o in ((zmp.zmp_left, 0), (zmp.zmp_right, 3), (zmp.error, 7)):
+        if not (type(a) is np.ndarray and a.base is base and a.shape == (2,) and a.strides == (8,)
+                and a.__array_interface__["data"][0] == start + 8 * o):
+            return None
+    return base
 
 
 @cache

@@ -15,7 +15,15 @@ from wbc import kernels
 from wbc.controller import compiled as controller_kernels
 from wbc.controller.safety import SafetySupervisor
 from wbc.scenarios import metrics
-from wbc.scenarios.compiled import PAIRWISE_FROM, REC_COLUMNS, norm_mode, positive_sum, record_tick
+from wbc.scenarios.compiled import (
+    PAIRWISE_FROM,
+    REC_COLUMNS,
+    norm_mode,
+    positive_sum,
+    record_tick,
+    record_tick_shared,
+    shared_zmp_buffer,
+)
 from wbc.scenarios.kind import ScenarioKind
 from wbc.scenarios.log import RunLog
 from wbc.scenarios.loop import build_loop
@@ -104,7 +112,6 @@ def run_scenario(
     hooks = loop.hooks
     # the fall test of the tick (the simulation's own, unless the kind has its own)
     fallen = sim.fell if type(kind).fell is ScenarioKind.fell else partial(kind.fell, loop)
-    check_tol = 1e-12
     # the log's column indices, looked up once
     c_q, c_qref = 1, 1 + n
     c_com, c_com_ref, c_com_err = ix["com_x"], ix["com_ref_x"], ix["com_err"]
@@ -118,7 +125,11 @@ def run_scenario(
     # the record, the norms and the command check in one compiled call per tick
     fused = compiled and com_e.shape == (3,) and feet_e.shape == (6,) and norm_mode() is not None
     fma = bool(norm_mode()) if fused else False
-    cmd = np.vstack([lower, upper, max_step, q_prev])  # `record_tick`'s command-check rows
+    check_tol = 1e-12
+    # `record_tick`'s command-check rows, then `record_tick_shared`'s tolerance and norm mode
+    cmd = np.vstack([lower, upper, max_step, q_prev, np.zeros(n)])
+    cmd[4, :2] = check_tol, fma
+    z_shared, z_buf = None, _NAN2  # the shared ZMP measurement and its buffer, once checked
     nan2 = (math.nan, math.nan)
     faults_active = supervisor.faults.active
     perf_ns = time.perf_counter_ns
@@ -128,9 +139,10 @@ def run_scenario(
     k = 0
     done = 0
     t = 0.0
+    t_end = scenario.duration - 0.5 * dt
     while k < ticks:
         t = sim.time - t_start
-        if t > scenario.duration - 0.5 * dt:
+        if t > t_end:
             break
         state = bot.read()
         for hook in hooks:
@@ -139,7 +151,13 @@ def run_scenario(
         q_ref = supervisor.step(state, t, sim.q_ref if checks else None)
         tick = (perf_ns() - c0) * 1e-3
         zmp = ctrl.info.zmp
-        if fused:
+        if fused and zmp is not None and (zmp is z_shared or _shares(zmp)):
+            if zmp is not z_shared:
+                z_shared, z_buf = zmp, shared_zmp_buffer(zmp)
+            finite, bad, ce, fp, fo = record_tick_shared(
+                rec, k, t, tick, supervisor.last_controller_s * 1e6, q_ref, cmd, com_e, feet_e,
+                z_buf, zmp.valid + 2 * zmp.left_valid + 4 * zmp.right_valid)
+        elif fused:
             if zmp is None:
                 finite, bad, ce, fp, fo = record_tick(
                     rec, k, t, tick, supervisor.last_controller_s * 1e6, q_ref, cmd, check_tol, com_e,
@@ -215,7 +233,7 @@ def run_scenario(
         if fallen():
             fall_time = t
             break
-        if supervisor.in_safe_state:
+        if supervisor.safe_state is not None:  # `in_safe_state`
             # keep simulating a while to show what the safe state does, then stop
             safe_until = t + SAFE_STATE_WATCH if safe_until is None else safe_until
             if t >= safe_until:
@@ -257,6 +275,11 @@ SAFE_STATE_WATCH = 1.0
 _WARMUP_TICKS = 10
 """Ticks left out of the real-time factor: the first ones compile numba's kernels on a fresh
 install (≈ 10 s, then cached on disk), which says nothing about the loop's speed."""
+
+
+def _shares(zmp: Any) -> bool:
+    """Whether ``zmp``'s arrays are views of one buffer (`shared_zmp_buffer`)."""
+    return shared_zmp_buffer(zmp) is not None
 
 
 def _survived(summary: dict[str, Any]) -> bool:
