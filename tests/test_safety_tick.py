@@ -103,3 +103,26 @@ def test_the_layout_packs_every_part_into_one_array() -> None:
     assert sup.encoders.accepted.base is sup._S.base or sup.encoders.accepted.base is sup._S
     assert sup.limit_cycle._ms.base is not None
     assert isinstance(sup.fall, FallDetector) and sup.fall.up == sup.fall._st[2:5].tolist()
+
+
+def test_load_share_is_the_python_arithmetic() -> None:
+    from wbc.controller.safety_tick import load_share
+
+    def reference(c, pl, pr):
+        c, pl, pr = c.tolist(), pl.tolist(), pr.tolist()
+        dx, dy = pl[0] - pr[0], pl[1] - pr[1]
+        n2 = dx * dx + dy * dy
+        if n2 <= 0:
+            return None
+        s = ((c[0] - pr[0]) * dx + (c[1] - pr[1]) * dy) / n2
+        return min(1.0, max(0.0, float(s)))
+
+    rng = np.random.default_rng(8)
+    for k in range(2000):
+        c, pl, pr = (rng.standard_normal(3) * 10.0 ** rng.integers(-4, 2) for _ in range(3))
+        if k % 97 == 0:
+            pl = pr.copy()
+        if k % 89 == 0:
+            c[0] = np.nan
+        share = load_share(c, pl, pr)
+        assert (None if share < 0.0 else share) == reference(c, pl, pr)

@@ -58,6 +58,7 @@ from wbc.controller.safety_tick import (
     PRE_FORCE_NEGATIVE,
     PRE_LATENCY_CLEAR,
     PRE_NOISE_CHECK,
+    load_share,
     post_tick,
     pre_tick,
 )
@@ -79,6 +80,7 @@ __all__ = ["FallDetector", "SafetySupervisor", "Watchdog", "support_polygon"]
 SAFE_STATE_ACTION = "controller stopped; q_ref held at the last command"
 _F8 = np.dtype(np.float64)
 _UNSET = object()  # `step`: the load share not computed yet this tick
+_HAS_T_PREV = CLOCK_SLOTS.index("has_t_prev")
 
 
 #: faults during which the ZMP regulator is faded out (a command delay only beyond the
@@ -229,12 +231,17 @@ class SafetySupervisor:
 
     def _alpha_now(self) -> float | None:
         kin = self.controller.kin
-        try:  # Python floats: NumPy's arithmetic on them, sooner than on its scalars
-            c = kin.com().tolist()
-            pl = kin.sole_pose("left")[1].tolist()
-            pr = kin.sole_pose("right")[1].tolist()
+        try:
+            c = kin.com()
+            pl = kin.sole_pose("left")[1]
+            pr = kin.sole_pose("right")[1]
         except WbcError:  # kinematics not updated yet
             return None
+        if self._jit and c.dtype is _F8 and pl.dtype is _F8 and pr.dtype is _F8:
+            share = load_share(c, pl, pr)  # the same arithmetic in one call
+            return None if share < 0.0 else share
+        # Python floats: NumPy's arithmetic on them, sooner than on its scalars
+        c, pl, pr = c.tolist(), pl.tolist(), pr.tolist()
         dx, dy = pl[0] - pr[0], pl[1] - pr[1]
         n2 = dx * dx + dy * dy
         if n2 <= 0:
@@ -250,7 +257,7 @@ class SafetySupervisor:
         """
         c0 = time.perf_counter()
         t = state.t if t is None else float(t)
-        if self.t_prev is None:
+        if not self._st[_HAS_T_PREV]:  # `t_prev` is None
             self.reset(state, t)
         log = self.faults
         q, forces = state.q, state.forces
@@ -274,7 +281,7 @@ class SafetySupervisor:
             encoders = self.encoders
             if pre & PRE_NOISE_CHECK:
                 encoders._check_noise(t, encoders.noise_worst)
-            q = encoders.output()
+            q = encoders.output() if pre & PRE_NOISE_CHECK else encoders.accepted  # not filtering
             forces = self.forces.quiet_result(forces, 2 if pre & PRE_FORCE_NEGATIVE else 1)
         else:
             if not self._inputs_reference(t, c0):

@@ -41,7 +41,7 @@ from wbc.sensing.compiled import (
 
 __all__ = ["CLOCK_SLOTS", "LAYOUT", "POST_FALL_CHECK", "POST_LC_CLEAR",
            "POST_LC_OPEN", "PRE_CLOCK_CLEAR", "PRE_FORCE_NEGATIVE", "PRE_LATENCY_CLEAR",
-           "PRE_NOISE_CHECK", "offsets", "post_tick", "pre_tick"]
+           "PRE_NOISE_CHECK", "load_share", "offsets", "post_tick", "pre_tick"]
 
 #: the slots of the supervisor's own state array: the clock (the previous tick's time, with a
 #: has-value flag, the time since it, the ticks on time in a row, the period), the joints and
@@ -227,3 +227,18 @@ def post_tick(S, q_ref, dst, sent, zl, zr, left_valid, right_valid, w_left, w_ri
         sent[head, i] = dst[i]
     S[_COUNT] += 1.0
     return code
+
+
+@njit
+def load_share(com, p_l, p_r):
+    """The left foot's load share the CoM predicts (`SafetySupervisor._alpha_now`'s
+    arithmetic: the CoM projected on the line from the right sole to the left, in [0, 1]);
+    -1 for None (both soles at one point)."""
+    dx = p_l[0] - p_r[0]
+    dy = p_l[1] - p_r[1]
+    n2 = dx * dx + dy * dy
+    if n2 <= 0.0:
+        return -1.0
+    s = ((com[0] - p_r[0]) * dx + (com[1] - p_r[1]) * dy) / n2
+    s = s if s > 0.0 else 0.0  # Python's max(0.0, s), then min(1.0, .)
+    return s if s < 1.0 else 1.0

@@ -196,9 +196,9 @@ def run_scenario(
         bot.step()
         if recorder is not None:
             recorder.capture()
-        info = ctrl.info
         sim.pad_loads(pads[k])
         if k % log_every == 0:
+            info = ctrl.info
             row = log.row()
             row[0] = t
             row[c_q : c_q + n] = state.q
