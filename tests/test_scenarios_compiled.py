@@ -10,7 +10,7 @@ import pytest
 
 from wbc import kernels
 from wbc.model import load_robot
-from wbc.scenarios import runner
+from wbc.scenarios import Push, runner
 from wbc.scenarios.compiled import (
     PAIRWISE_FROM,
     REC_COLUMNS,
@@ -149,3 +149,17 @@ def test_the_compiled_record_gives_the_run_of_the_numpy_record(monkeypatch) -> N
     for key in ("com_err_rms_m", "feet_pos_err_max_m", "zmp_err_rms_m", "nan_commands",
                 "limit_violations", "oscillating", "zmp_std_last_s_m", "lift_off"):
         assert a[key] == b[key]
+
+
+def test_the_compiled_log_row_is_the_python_row(monkeypatch) -> None:
+    sc = Scenario("stand", duration=0.6, push=Push(force=12.0, at=0.2, duration=0.1))
+    fast, slow = {}, {}
+    rows = []
+    kernel = runner.log_row
+    monkeypatch.setattr(runner, "log_row", lambda *a: rows.append(kernel(*a)))
+    run_scenario(sc, None, progress=False, figures=False, series=fast)
+    assert len(rows) == fast["log"].n  # every row compiled
+    monkeypatch.setattr(runner, "_small", lambda f: False)  # the row in Python
+    run_scenario(sc, None, progress=False, figures=False, series=slow)
+    keep = [i for i, c in enumerate(fast["log"].columns) if c not in ("tick_us", "overrun")]
+    np.testing.assert_array_equal(fast["log"].data[:, keep], slow["log"].data[:, keep])

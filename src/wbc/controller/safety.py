@@ -59,12 +59,13 @@ from wbc.controller.safety_tick import (
     PRE_LATENCY_CLEAR,
     PRE_NOISE_CHECK,
     load_share,
+    offsets,
     post_tick,
     pre_tick,
 )
 from wbc.exceptions import SafetyConfigError, WbcError
 from wbc.interface import RobotState
-from wbc.sensing.compiled import copy_finite
+from wbc.sensing.compiled import FALL_SLOTS, copy_finite
 from wbc.sensing.limit_cycle import LimitCycleMonitor
 from wbc.sensing.plausibility import (
     EncoderPlausibility,
@@ -81,6 +82,7 @@ SAFE_STATE_ACTION = "controller stopped; q_ref held at the last command"
 _F8 = np.dtype(np.float64)
 _UNSET = object()  # `step`: the load share not computed yet this tick
 _HAS_T_PREV = CLOCK_SLOTS.index("has_t_prev")
+_OFF = offsets()
 
 
 #: faults during which the ZMP regulator is faded out (a command delay only beyond the
@@ -215,6 +217,14 @@ class SafetySupervisor:
         self.t_prev = float(t)
         self.late_ticks = 0
         self._alpha = None
+
+    def packed_state(self) -> tuple[np.ndarray, dict[str, int]]:
+        """The packed state (`safety_tick.LAYOUT`, read-only for callers) and where in it the
+        clock's elapsed time [s], the fall detector's tilt [rad] and CoM outside [m] are."""
+        at = {"elapsed": _OFF[("", "_st")] + CLOCK_SLOTS.index("elapsed")}
+        for name in ("tilt", "com_outside"):
+            at[name] = _OFF[("fall", "_st")] + FALL_SLOTS.index(name)
+        return self._S, at
 
     @property
     def in_safe_state(self) -> bool:

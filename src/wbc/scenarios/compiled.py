@@ -18,8 +18,8 @@ import numpy as np
 from wbc.controller.compiled import command_check
 from wbc.kernels import HAVE_NUMBA, njit
 
-__all__ = ["PAIRWISE_FROM", "REC_COLUMNS", "norm_mode", "positive_sum", "record_tick",
-           "record_tick_shared", "shared_zmp_buffer"]
+__all__ = ["LOG_ROW_COLS", "PAIRWISE_FROM", "REC_COLUMNS", "log_row", "norm_mode", "positive_sum",
+           "record_tick", "record_tick_shared", "shared_zmp_buffer"]
 
 #: NumPy sums this many elements or more pairwise (eight accumulators), fewer left to right:
 #: `positive_sum` is its equal only below
@@ -30,6 +30,13 @@ PAIRWISE_FROM = 8
 #: error (x, y) and whether it was valid, each foot's ZMP in its sole frame (NaN: not valid)
 REC_COLUMNS = ("time", "tick_us", "ctrl_us", "com_err", "feet_pos", "feet_ori", "zmp_ex", "zmp_ey",
                "zmp_valid", "zmp_left_x", "zmp_left_y", "zmp_right_x", "zmp_right_y")
+
+#: `log_row`'s integer array ``cols``: the joints, where the log row's runs of columns start
+#: (the measured joints, the commands, the CoM, its reference, its error, the left ZMP, the
+#: push), and where the supervisor's packed state holds the clock's elapsed time, the fall
+#: detector's tilt and its CoM outside the polygon
+LOG_ROW_COLS = ("n", "q", "qref", "com", "com_ref", "com_err", "zmp_left", "push", "s_elapsed",
+                "s_tilt", "s_com_outside")
 
 if HAVE_NUMBA:
     from numba import types
@@ -124,6 +131,57 @@ def shared_zmp_buffer(zmp) -> np.ndarray | None:
                 and a.__array_interface__["data"][0] == start + 8 * o):
             return None
     return base
+
+
+@njit
+def log_row(row, cols, rec, k, q, q_ref, com, com_ref, inj, fl, fr, S, has_zmp, w_left, w_right,
+            alpha):
+    """What the run writes into a log row from arrays (`wbc.scenarios.runner`; ``cols``:
+    `LOG_ROW_COLS`): the time and errors of the record's row ``k``, the joints, the commands,
+    the CoM and its reference, the CoM injection ``inj``, with ``has_zmp`` the record's ZMP
+    columns and the loads ``w_left``, ``w_right``, ``alpha``; each foot's load in the readings
+    ``fl``, ``fr`` (`positive_sum`: fewer than `PAIRWISE_FROM` each), the tick's elapsed time
+    [ms], the fall detector's tilt and CoM outside from the supervisor's packed state ``S``.
+    The run's Python writes the rest of the row first."""
+    n = cols[0]
+    r = rec[k]
+    row[0] = r[0]
+    o = cols[1]
+    for i in range(n):
+        row[o + i] = q[i]
+    o = cols[2]
+    for i in range(n):
+        row[o + i] = q_ref[i]
+    o = cols[3]
+    for i in range(3):
+        row[o + i] = com[i]
+    o = cols[4]
+    for i in range(3):
+        row[o + i] = com_ref[i]
+    o = cols[5]
+    row[o] = r[3]
+    row[o + 1] = inj[0]
+    row[o + 2] = inj[1]
+    row[o + 3] = r[4]
+    row[o + 4] = r[5]
+    if has_zmp:
+        o = cols[6]
+        row[o] = r[9]
+        row[o + 1] = r[10]
+        row[o + 2] = r[11]
+        row[o + 3] = r[12]
+        row[o + 4] = w_left
+        row[o + 5] = w_right
+        row[o + 6] = alpha
+        row[o + 7] = r[6]
+        row[o + 8] = r[7]
+        row[o + 9] = r[8]
+    o = cols[7]
+    row[o + 6] = 1000.0 * S[cols[8]]
+    row[o + 7] = positive_sum(fl)
+    row[o + 8] = positive_sum(fr)
+    row[o + 13] = S[cols[9]]
+    row[o + 14] = S[cols[10]]
 
 
 @cache

@@ -16,8 +16,10 @@ from wbc.controller import compiled as controller_kernels
 from wbc.controller.safety import SafetySupervisor
 from wbc.scenarios import metrics
 from wbc.scenarios.compiled import (
+    LOG_ROW_COLS,
     PAIRWISE_FROM,
     REC_COLUMNS,
+    log_row,
     norm_mode,
     positive_sum,
     record_tick,
@@ -131,6 +133,13 @@ def run_scenario(
     cmd[4, :2] = check_tol, fma
     z_shared, z_buf = None, _NAN2  # the shared ZMP measurement and its buffer, once checked
     nan2 = (math.nan, math.nan)
+    # `log_row`'s column starts and the supervisor's state it reads (compiled runs)
+    packed, s_at = supervisor.packed_state()
+    starts = {"n": n, "q": c_q, "qref": c_qref, "com": c_com, "com_ref": c_com_ref,
+              "com_err": c_com_err, "zmp_left": c_zl, "push": c_push, "s_elapsed": s_at["elapsed"],
+              "s_tilt": s_at["tilt"], "s_com_outside": s_at["com_outside"]}
+    row_cols = np.array([starts[name] for name in LOG_ROW_COLS], dtype=np.int64)
+    row_arrays = type(com_task.injection) is np.ndarray and com_task.injection.shape == (3,)
     faults_active = supervisor.faults.active
     perf_ns = time.perf_counter_ns
     hypot, sqrt = math.hypot, math.sqrt
@@ -200,26 +209,46 @@ def run_scenario(
         if k % log_every == 0:
             info = ctrl.info
             row = log.row()
-            row[0] = t
-            row[c_q : c_q + n] = state.q
-            row[c_qref : c_qref + n] = q_ref
-            row[c_com : c_com + 3] = ctrl.kin.com()
-            row[c_com_ref : c_com_ref + 3] = com_task.desired
-            inj = com_task.injection
-            row[c_com_err : c_feet_ori + 1] = (ce, inj[0], inj[1], fp, fo)
-            if zmp is not None:
-                r = rec[k]
-                row[c_zl : c_zvalid + 1] = (r[9], r[10], r[11], r[12], zmp.w_left, zmp.w_right,
-                                            zmp.alpha, r[6], r[7], float(zmp.valid))
-            push = sim.pushing()
-            forces, dropped = state.forces, forces_check.dropped
-            row[c_push : c_push_end] = (
-                push[0], push[1], sim.torso_height(), sim.torso_tilt(), tick,
-                float(info.saturated), 1000.0 * supervisor.elapsed, _load(forces.get("left"), compiled),
-                _load(forces.get("right"), compiled), float(dropped["left"]), float(dropped["right"]),
-                gate.scale if gate is not None else math.nan, len(faults_active), fall.tilt,
-                fall.com_outside, float(supervisor.safe_state is not None),
-                float(supervisor.last_tick_s > supervisor.watchdog.budget))
+            forces = state.forces
+            fl, fr = forces.get("left"), forces.get("right")
+            if (compiled and _small(fl) and _small(fr) and row_arrays
+                    and type(com_task.desired) is np.ndarray):  # the arrays' columns in one call
+                push, dropped = sim.pushing(), forces_check.dropped
+                row[c_push : c_push_end] = (
+                    push[0], push[1], sim.torso_height(), sim.torso_tilt(), tick,
+                    float(info.saturated), 0.0, 0.0, 0.0, float(dropped["left"]),
+                    float(dropped["right"]), gate.scale if gate is not None else math.nan,
+                    len(faults_active), 0.0, 0.0, float(supervisor.safe_state is not None),
+                    float(supervisor.last_tick_s > supervisor.watchdog.budget))
+                if zmp is None:
+                    log_row(row, row_cols, rec, k, state.q, q_ref, ctrl.kin.com(),
+                            com_task.desired, com_task.injection, fl, fr, packed, False,
+                            math.nan, math.nan, math.nan)
+                else:
+                    log_row(row, row_cols, rec, k, state.q, q_ref, ctrl.kin.com(),
+                            com_task.desired, com_task.injection, fl, fr, packed, True,
+                            zmp.w_left, zmp.w_right, zmp.alpha)
+            else:
+                row[0] = t
+                row[c_q : c_q + n] = state.q
+                row[c_qref : c_qref + n] = q_ref
+                row[c_com : c_com + 3] = ctrl.kin.com()
+                row[c_com_ref : c_com_ref + 3] = com_task.desired
+                inj = com_task.injection
+                row[c_com_err : c_feet_ori + 1] = (ce, inj[0], inj[1], fp, fo)
+                if zmp is not None:
+                    r = rec[k]
+                    row[c_zl : c_zvalid + 1] = (r[9], r[10], r[11], r[12], zmp.w_left, zmp.w_right,
+                                                zmp.alpha, r[6], r[7], float(zmp.valid))
+                push = sim.pushing()
+                forces, dropped = state.forces, forces_check.dropped
+                row[c_push : c_push_end] = (
+                    push[0], push[1], sim.torso_height(), sim.torso_tilt(), tick,
+                    float(info.saturated), 1000.0 * supervisor.elapsed, _load(forces.get("left"), compiled),
+                    _load(forces.get("right"), compiled), float(dropped["left"]), float(dropped["right"]),
+                    gate.scale if gate is not None else math.nan, len(faults_active), fall.tilt,
+                    fall.com_outside, float(supervisor.safe_state is not None),
+                    float(supervisor.last_tick_s > supervisor.watchdog.budget))
             if kind_columns:
                 kind.log_row(loop, row, ix)
         k += 1
@@ -275,6 +304,12 @@ SAFE_STATE_WATCH = 1.0
 _WARMUP_TICKS = 10
 """Ticks left out of the real-time factor: the first ones compile numba's kernels on a fresh
 install (≈ 10 s, then cached on disk), which says nothing about the loop's speed."""
+
+
+def _small(f: Any) -> bool:
+    """A foot's readings `log_row` sums (as `_load` would with its compiled sum)."""
+    return (type(f) is np.ndarray and f.dtype == _F8 and f.ndim == 1
+            and f.shape[0] < PAIRWISE_FROM)
 
 
 def _shares(zmp: Any) -> bool:
