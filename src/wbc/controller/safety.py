@@ -280,7 +280,12 @@ class SafetySupervisor:
                     and fr.dtype is _F8 and q.dtype is _F8 and echo.dtype is _F8 and fl.ndim == 1
                     and fr.ndim == 1 and q.ndim == 1 and echo.ndim == 1):
                 # 1.-4. in one call (`pre_tick`) when nothing is to report; else the reference
-                alpha = self._alpha_kin()
+                age, alpha = self._alpha_age + 1, self._alpha  # `_alpha_kin`, inline
+                if age < 5 and alpha is not None:
+                    self._alpha_age = age
+                else:
+                    self._alpha_age = 0
+                    alpha = self._alpha = self._alpha_now()
                 pre = pre_tick(self._S, t, q, echo, fl, fr, math.nan if alpha is None else alpha)
         if pre:
             if pre & PRE_CLOCK_CLEAR:
@@ -339,7 +344,8 @@ class SafetySupervisor:
             log.report(t, "fall_detected", "robot", reason, SAFE_STATE_ACTION)
         if self.checks and not post:
             self.latency.sent(self.q_ref)
-        self._finish(t, c0)
+        self.last_tick_s = elapsed = time.perf_counter() - c0  # `_finish`, inline
+        self.watchdog.note(t, elapsed)
         return self.q_ref
 
     def _inputs_reference(self, t: float, c0: float) -> bool:
