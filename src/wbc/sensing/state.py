@@ -1,7 +1,7 @@
 """State kept in a monitor's float array ``_st`` (a declared layout of slots), so that a
 compiled tick can read and update it with one array argument; `Slot` is the attribute view of
-one slot, `rebind` moves a monitor's state into a part of a larger array (the supervisor's
-packed state, `wbc.controller.safety_tick`)."""
+one slot (`OptionalSlot`: a number or None), `pack` moves several monitors' arrays into one
+(the supervisor's packed state, `wbc.controller.safety_tick`)."""
 
 from __future__ import annotations
 
@@ -62,13 +62,3 @@ def pack(parts: list[tuple[Any, str]]) -> np.ndarray:
         if views is not None:
             views()
     return out
-
-
-def rebind(obj: Any, buffer: np.ndarray) -> None:
-    """Copy ``obj._st`` into ``buffer`` (a 1-D float view of the same size) and keep the state
-    there from now on; ``obj._views()``, when defined, rebuilds the views into it."""
-    buffer[:] = obj._st
-    obj._st = buffer
-    views = getattr(obj, "_views", None)
-    if views is not None:
-        views()
