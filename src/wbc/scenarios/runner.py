@@ -276,7 +276,8 @@ def run_scenario(
         np.ascontiguousarray(rec[:, i]) for i in range(6))
     zmp_feet = np.ascontiguousarray(rec[:, _REC["zmp_left_x"]:])
     # the weighted ZMP error's norm (NaN: not valid), as math.hypot gives it
-    zmp_err = np.array([hypot(x, y) if v else math.nan for x, y, v in rec[:, 6:9].tolist()])
+    zmp_err = np.array(list(map(hypot, rec[:, 6].tolist(), rec[:, 7].tolist())), dtype=float)
+    zmp_err[rec[:, 8] == 0.0] = math.nan  # the record's flag is 0.0 or 1.0
     # each foot's true load [N]: the sum of its pads, as `MujocoRobot.foot_loads` sums them
     loads = np.stack([pads[:, :n_left].sum(axis=1), pads[:, n_left:].sum(axis=1)], axis=1)
     if recorder is not None:
