@@ -9,8 +9,17 @@ import numpy as np
 import pytest
 
 from wbc import kernels
-from wbc.scenarios import runner
-from wbc.scenarios.compiled import PAIRWISE_FROM, REC_COLUMNS, norm_mode, positive_sum, record_tick
+from wbc.model import load_robot
+from wbc.scenarios import Push, runner
+from wbc.scenarios.compiled import (
+    PAIRWISE_FROM,
+    REC_COLUMNS,
+    norm_mode,
+    positive_sum,
+    record_tick,
+    record_tick_shared,
+    shared_zmp_buffer,
+)
 from wbc.scenarios.runner import _load, run_scenario
 from wbc.scenarios.scenario import Scenario
 
@@ -94,6 +103,40 @@ def test_record_tick_matches_the_numpy_path_bit_for_bit() -> None:
     np.testing.assert_array_equal(rec_a, rec_b)
 
 
+def test_record_tick_shared_is_record_tick_on_the_shared_measurement() -> None:
+    from wbc.sensing.zmp import ZmpEstimator
+
+    robot = load_robot("hoap3")
+    est = ZmpEstimator(robot.feet["left"].sensor_xy, robot.feet["right"].sensor_xy)
+    rng = np.random.default_rng(4)
+    n = robot.n
+    cmd_a = np.vstack([-np.ones(n), np.ones(n), np.full(n, 0.01), np.zeros(n), np.zeros(n)])
+    cmd_a[4, :2] = 1e-12, bool(norm_mode())
+    cmd_b = cmd_a.copy()
+    rec_a = np.full((100, len(REC_COLUMNS)), np.nan)
+    rec_b = rec_a.copy()
+    R = np.eye(3)
+    for k in range(100):
+        f = np.abs(rng.standard_normal(8)) * (0.0 if k % 9 == 4 else 20.0)
+        if k % 7 == 3:
+            f[:4] = 0.0  # the left foot unloaded
+        zmp = est.update_shared(f[:4], f[4:], R, R)
+        buf = shared_zmp_buffer(zmp)
+        assert buf is not None
+        q = cmd_a[3] + rng.standard_normal(n) * 0.006
+        com_e, feet_e = rng.standard_normal(3), rng.standard_normal(6)
+        out = record_tick_shared(rec_a, k, 0.001 * k, 3.5, 2.5, q, cmd_a, com_e, feet_e, buf,
+                                 zmp.valid + 2 * zmp.left_valid + 4 * zmp.right_valid)
+        ref = record_tick(rec_b, k, 0.001 * k, 3.5, 2.5, q, cmd_b, 1e-12, com_e, feet_e, True,
+                          zmp.error, zmp.zmp_left, zmp.zmp_right, zmp.valid, zmp.left_valid,
+                          zmp.right_valid, bool(norm_mode()))
+        assert out == ref
+    np.testing.assert_array_equal(rec_a, rec_b)
+    np.testing.assert_array_equal(cmd_a[:4], cmd_b[:4])
+    assert shared_zmp_buffer(est.update(f[:4], f[4:], R, R)) is not None  # a copy, same layout
+    assert shared_zmp_buffer(est.update(f[:4], f[4:])) is None  # separate arrays
+
+
 def test_the_compiled_record_gives_the_run_of_the_numpy_record(monkeypatch) -> None:
     sc = Scenario("stand", duration=0.6, faults=[])
     fast, slow = {}, {}
@@ -106,3 +149,17 @@ def test_the_compiled_record_gives_the_run_of_the_numpy_record(monkeypatch) -> N
     for key in ("com_err_rms_m", "feet_pos_err_max_m", "zmp_err_rms_m", "nan_commands",
                 "limit_violations", "oscillating", "zmp_std_last_s_m", "lift_off"):
         assert a[key] == b[key]
+
+
+def test_the_compiled_log_row_is_the_python_row(monkeypatch) -> None:
+    sc = Scenario("stand", duration=0.6, push=Push(force=12.0, at=0.2, duration=0.1))
+    fast, slow = {}, {}
+    rows = []
+    kernel = runner.log_row
+    monkeypatch.setattr(runner, "log_row", lambda *a: rows.append(kernel(*a)))
+    run_scenario(sc, None, progress=False, figures=False, series=fast)
+    assert len(rows) == fast["log"].n  # every row compiled
+    monkeypatch.setattr(runner, "_small", lambda f: False)  # the row in Python
+    run_scenario(sc, None, progress=False, figures=False, series=slow)
+    keep = [i for i, c in enumerate(fast["log"].columns) if c not in ("tick_us", "overrun")]
+    np.testing.assert_array_equal(fast["log"].data[:, keep], slow["log"].data[:, keep])

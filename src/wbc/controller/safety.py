@@ -45,11 +45,27 @@ import numpy as np
 
 from wbc import kernels
 from wbc.controller.controller import WholeBodyController
+from wbc.controller.fall import GRAVITY, FallDetector, support_polygon
+from wbc.controller.fall import _edges as _edges  # re-exported (tests)
+from wbc.controller.fall import _outside as _outside  # re-exported (tests)
+from wbc.controller.safety_tick import (
+    CLOCK_SLOTS,
+    LAYOUT,
+    POST_FALL_CHECK,
+    POST_LC_CLEAR,
+    POST_LC_OPEN,
+    PRE_CLOCK_CLEAR,
+    PRE_FORCE_NEGATIVE,
+    PRE_LATENCY_CLEAR,
+    PRE_NOISE_CHECK,
+    load_share,
+    offsets,
+    post_tick,
+    pre_tick,
+)
 from wbc.exceptions import SafetyConfigError, WbcError
 from wbc.interface import RobotState
-from wbc.model.robot import SIDES
-from wbc.sensing import compiled as sensing_kernels
-from wbc.sensing.compiled import copy_finite, imu_up, support_check
+from wbc.sensing.compiled import FALL_SLOTS, copy_finite
 from wbc.sensing.limit_cycle import LimitCycleMonitor
 from wbc.sensing.plausibility import (
     EncoderPlausibility,
@@ -57,15 +73,16 @@ from wbc.sensing.plausibility import (
     ForcePlausibility,
     LatencyMonitor,
 )
+from wbc.sensing.state import OptionalSlot, Slot, pack
 from wbc.tasks.regulator import RegulatorGate
 
 __all__ = ["FallDetector", "SafetySupervisor", "Watchdog", "support_polygon"]
 
-GRAVITY = 9.81
 SAFE_STATE_ACTION = "controller stopped; q_ref held at the last command"
-_SHAPE3 = (3,)
 _F8 = np.dtype(np.float64)
-_NO_EDGES = np.zeros((0, 5))  # `support_check` without a cached polygon
+_UNSET = object()  # `step`: the load share not computed yet this tick
+_HAS_T_PREV = CLOCK_SLOTS.index("has_t_prev")
+_OFF = offsets()
 
 
 #: faults during which the ZMP regulator is faded out (a command delay only beyond the
@@ -108,279 +125,6 @@ class Watchdog:
         }
 
 
-def support_polygon(points: np.ndarray) -> np.ndarray:
-    """Convex hull (counter-clockwise, (m, 2)) of 2-D points (monotone chain)."""
-    pts = sorted({(x, y) for x, y in np.asarray(points, dtype=float)[:, :2].tolist()})
-    if len(pts) <= 2:
-        return np.array(pts)
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list[tuple[float, float]] = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    upper: list[tuple[float, float]] = []
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def _outside(hull: np.ndarray, x: float, y: float) -> float:
-    """How far (x, y) lies outside a CCW convex polygon [m] (≤ 0 inside; the largest
-    half-plane distance, a lower bound of the Euclidean distance outside)."""
-    worst = -math.inf
-    m = len(hull)
-    for i in range(m):
-        ax, ay = hull[i]
-        bx, by = hull[(i + 1) % m]
-        ex, ey = bx - ax, by - ay
-        norm = math.hypot(ex, ey)
-        if norm == 0:
-            continue
-        d = ((x - ax) * ey - (y - ay) * ex) / norm  # > 0 to the right of a CCW edge: outside
-        worst = max(worst, d)
-    return worst
-
-
-def _edges(hull: np.ndarray) -> np.ndarray:
-    """Rows ``(ax, ay, ex, ey, |e|)``: each edge of a polygon from its vertex ``a`` to the
-    next, as `_outside` walks them (for ``wbc.sensing.compiled.polygon_outside``)."""
-    m = len(hull)
-    out = np.zeros((m, 5))
-    points = hull.tolist()  # Python floats: the same arithmetic, sooner than NumPy's scalars
-    for i in range(m):
-        ax, ay = points[i]
-        bx, by = points[(i + 1) % m]
-        ex, ey = bx - ax, by - ay
-        out[i] = (ax, ay, ex, ey, math.hypot(ex, ey))
-    return out
-
-
-class FallDetector:
-    """Detects a fall from the IMU and the kinematics of the measured posture.
-
-    The "up" direction in the IMU frame is tracked by a complementary filter: the gyro rotates
-    it every tick, the accelerometer (specific force, +g upward at rest) pulls it back with time
-    constant ``tau`` [s] when its norm is within 30 % of g. Fallen: the torso tilt (IMU z from
-    up) above ``max_tilt`` [rad] (with ``relative_tilt``: above the tilt the posture explains),
-    or the CoM, projected along up onto the sole plane, more than
-    ``com_margin`` [m] outside the support polygon of the soles on the floor, either for
-    ``confirm`` [s]. Which soles are on the floor comes from the kinematics and the IMU alone
-    (the soles whose lowest corner along gravity is within 2 cm of the lowest), never from the
-    force sensors, which may be the faulty part. jit: the geometry in compiled calls
-    (``wbc.sensing.compiled.fall_geometry``, ``polygon_outside``; None: when numba is available), the
-    same to rounding, and the IMU filter (``wbc.sensing.compiled.imu_up``), bit for bit.
-    """
-
-    def __init__(
-        self,
-        robot,
-        dt: float = 0.001,
-        *,
-        max_tilt: float = 0.5,
-        com_margin: float = 0.02,
-        confirm: float = 0.02,
-        tau: float = 1.0,
-        jit: bool | None = None,
-    ):
-        for name, v in (("max_tilt", max_tilt), ("com_margin", com_margin), ("confirm", confirm),
-                        ("tau", tau), ("dt", dt)):
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                raise SafetyConfigError(f"fall detector {name} must be finite and >= 0, got {v!r}")
-        self.robot = robot
-        self.dt = float(dt)
-        self.max_tilt = float(max_tilt)
-        #: judge the IMU tilt beyond the tilt the measured posture gives the IMU frame on flat
-        #: soles (a whole-body reach bends the trunk on purpose); False: the IMU tilt itself
-        self.relative_tilt = False
-        self.com_margin = float(com_margin)
-        self.contact_tol = 0.02
-        self.confirm_ticks = max(1, round(confirm / self.dt))
-        self.k = min(1.0, self.dt / tau) if tau > 0 else 1.0
-        length, width = robot.sole_size
-        self._corners = np.array(
-            [[0.5 * length, 0.5 * width], [0.5 * length, -0.5 * width],
-             [-0.5 * length, -0.5 * width], [-0.5 * length, 0.5 * width]]
-        )
-        self._imu = robot.imu_frame
-        self._R = np.zeros((3, 3))  # the IMU's rotation in the reference sole frame
-        self._jit = kernels.resolve(jit)
-        self.reset()
-
-    def reset(self, accel: np.ndarray | None = None) -> None:
-        """Start with up = the accelerometer direction (or IMU z)."""
-        self.up = [0.0, 0.0, 1.0]
-        if accel is not None:
-            a = [float(v) for v in accel]
-            n = math.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
-            if math.isfinite(n) and n > 0.5 * GRAVITY:
-                self.up = [a[0] / n, a[1] / n, a[2] / n]
-        self.tilt = math.acos(max(-1.0, min(1.0, self.up[2])))
-        self.com_outside = -math.inf
-        self._count = 0
-        self._tick = 0
-        self._hull: dict[tuple[bool, bool], np.ndarray] = {}
-        self._edges: dict[tuple[bool, bool], np.ndarray] = {}
-        self._hull_age = 0
-        self._key: tuple[bool, bool] = (True, True)  # the soles of the last support check
-        self.reason: str | None = None
-
-    #: the tilt and support checks run every this many ticks (the IMU filter every tick)
-    EVERY = 5
-
-    def _update_up(self, gyro: np.ndarray | None, accel: np.ndarray | None) -> None:
-        u0, u1, u2 = self.up
-        if (self._jit and type(gyro) is np.ndarray and type(accel) is np.ndarray
-                and gyro.shape == _SHAPE3 == accel.shape and gyro.dtype == accel.dtype == _F8):
-            self.up = list(imu_up(u0, u1, u2, gyro, accel, self.dt * self.EVERY,
-                                  min(1.0, self.k * self.EVERY), 0.7 * GRAVITY, 1.3 * GRAVITY))
-            return
-        if gyro is not None:
-            w0, w1, w2 = gyro.tolist() if type(gyro) is np.ndarray else (float(v) for v in gyro)
-            if math.isfinite(w0 + w1 + w2):
-                h = self.dt * self.EVERY  # d(up)/dt = -ω × up (a world vector in the IMU frame)
-                u0, u1, u2 = (u0 - h * (w1 * u2 - w2 * u1), u1 - h * (w2 * u0 - w0 * u2),
-                              u2 - h * (w0 * u1 - w1 * u0))
-        if accel is not None:
-            a0, a1, a2 = accel.tolist() if type(accel) is np.ndarray else (float(v) for v in accel)
-            n = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-            if math.isfinite(n) and 0.7 * GRAVITY < n < 1.3 * GRAVITY:
-                kk = min(1.0, self.k * self.EVERY)
-                k = kk / n
-                u0 += k * a0 - kk * u0
-                u1 += k * a1 - kk * u1
-                u2 += k * a2 - kk * u2
-        n = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-        if math.isfinite(n) and n > 0:
-            self.up = [u0 / n, u1 / n, u2 / n]
-
-    def _feet_down(self, kin, up: np.ndarray) -> tuple[bool, bool]:
-        """Which soles are on the floor, from the kinematics and the IMU alone: the ones whose
-        lowest corner (along gravity) is within ``contact_tol`` of the lowest corner of both."""
-        lows = []
-        for side in SIDES:
-            R, p = kin.sole_pose(side)
-            heights = (self._corners @ R[:, :2].T + p) @ up  # the corners along gravity
-            lows.append(float(heights.min()))
-        low = min(lows)
-        return (lows[0] - low < self.contact_tol, lows[1] - low < self.contact_tol)
-
-    def _support(self, kin, loaded: tuple[bool, bool]) -> np.ndarray:
-        """The support polygon of the ``loaded`` soles (cached, rebuilt every 100 ticks)."""
-        if not any(loaded):
-            loaded = (True, True)
-        hull = self._hull.get(loaded)
-        if hull is None or self._hull_age >= 100:
-            if self._hull_age >= 100:
-                self._hull.clear()
-                self._edges.clear()
-                self._hull_age = 0
-            pts = []
-            for side, use in zip(SIDES, loaded, strict=True):
-                if use:
-                    R, p = kin.sole_pose(side)
-                    pts.append(self._corners @ R[:2, :2].T + p[:2])
-            hull = support_polygon(np.vstack(pts))
-            self._hull[loaded] = hull
-        return hull
-
-    def _support_edges(self, kin, loaded: tuple[bool, bool]) -> np.ndarray:
-        """The edges ``(ax, ay, ex, ey, |e|)`` of `_support`'s polygon (`polygon_outside`)."""
-        hull = self._support(kin, loaded)
-        key = loaded if any(loaded) else (True, True)
-        edges = self._edges.get(key)
-        if edges is None:
-            edges = _edges(hull)
-            self._edges[key] = edges
-        return edges
-
-    def update(
-        self,
-        kin,
-        gyro: np.ndarray | None,
-        accel: np.ndarray | None,
-        loaded: Any = None,
-    ) -> str | None:
-        """One tick (after the controller's kinematics update); the fall reason or None.
-
-        Every `EVERY` ticks the IMU filter advances by ``EVERY · dt`` (the gyro held over that
-        time) and the tilt and the support polygon are checked. loaded: which soles carry load,
-        ``(left, right)`` or a callable returning it; None: from the kinematics and the IMU."""
-        self._tick += 1
-        if self._tick % self.EVERY:
-            return None
-        self._update_up(gyro, accel)
-        self._hull_age += self.EVERY
-        up = self.up
-        self.tilt = math.acos(max(-1.0, min(1.0, up[2])))
-        reason = None
-        excess = self.tilt
-        if self.relative_tilt and self._imu is not None:  # beyond what the posture explains
-            excess -= math.acos(max(-1.0, min(1.0, float(kin.frame_pose(self._imu)[0][2, 2]))))
-        if excess > self.max_tilt:
-            reason = (f"torso tilt {self.tilt:.2f} rad > {self.max_tilt:.2f} rad (IMU)"
-                      + (" beyond the posture's" if self.relative_tilt else ""))
-        elif self._imu is not None and self._jit:
-            reason = self._check_support(kin, loaded)
-        elif self._imu is not None:
-            R_imu = kin.frame_pose(self._imu)[0]
-            g = R_imu @ np.array(up)  # up in the reference sole frame
-            c = kin.com()
-            if g[2] > 0.2:
-                s = c[2] / g[2]
-                x, y = c[0] - s * g[0], c[1] - s * g[1]
-                if loaded is None:
-                    feet = self._feet_down(kin, g)
-                else:
-                    feet = tuple(loaded() if callable(loaded) else loaded)
-                self.com_outside = _outside(self._support(kin, feet), x, y)
-                if self.com_outside > self.com_margin:
-                    reason = (f"CoM {100 * self.com_outside:.1f} cm outside the support polygon "
-                              "(projected along gravity)")
-            else:
-                reason = "the sole plane is more than 78 deg from horizontal"
-        self._count = self._count + self.EVERY if reason else 0
-        if self._count >= self.confirm_ticks:
-            self.reason = reason
-            return reason
-        return None
-
-    def _check_support(self, kin, loaded: Any) -> str | None:
-        """The support check of `update` with the compiled geometry, in one call
-        (`wbc.sensing.compiled.support_check`) while the soles down keep their polygon."""
-        ops = kin.rotation_operands(self._imu)
-        R_l, p_l = kin.sole_pose("left")
-        R_r, p_r = kin.sole_pose("right")
-        R_f, R_ref = (kin.frame_pose(self._imu)[0], R_l) if ops is None else ops
-        key = self._key
-        edges = self._edges.get(key) if loaded is None and self._hull_age < 100 else None
-        if edges is None:
-            edges, key = _NO_EDGES, (False, False)
-        u0, u1, u2 = self.up
-        code, x, y, left, right, outside = support_check(
-            self._R, ops is not None, R_f, R_ref, u0, u1, u2, kin.com(), R_l, p_l, R_r, p_r, self._corners,
-            self.contact_tol, edges, key[0], key[1])
-        if code == 0:
-            return "the sole plane is more than 78 deg from horizontal"
-        if code == 1:
-            if loaded is None:
-                feet = (bool(left), bool(right))
-            else:
-                feet = tuple(loaded() if callable(loaded) else loaded)
-            outside = sensing_kernels.polygon_outside(self._support_edges(kin, feet), x, y)
-            self._key = feet if any(feet) else (True, True)
-        self.com_outside = outside
-        if self.com_outside > self.com_margin:
-            return (f"CoM {100 * self.com_outside:.1f} cm outside the support polygon "
-                    "(projected along gravity)")
-        return None
-
-
 class SafetySupervisor:
     """The controller with its inputs checked, a fall detector, a safe state and a watchdog.
 
@@ -390,7 +134,13 @@ class SafetySupervisor:
     `FallDetector`; checks: False turns every plausibility check off (the controller gets the
     raw readings; fall detection and the watchdog stay). nominal_delay [ticks]: the plant's
     known command delay (its profile's ``command_delay``), expected by the latency check.
+    The clock and the monitors keep their state in one packed array
+    (`wbc.controller.safety_tick.LAYOUT`): a tick with nothing to report is two compiled calls.
     """
+
+    t_prev = OptionalSlot(CLOCK_SLOTS.index("t_prev"), CLOCK_SLOTS.index("has_t_prev"))
+    elapsed = Slot(CLOCK_SLOTS.index("elapsed"))
+    _on_time = Slot(CLOCK_SLOTS.index("on_time"), int)
 
     def __init__(
         self,
@@ -406,6 +156,7 @@ class SafetySupervisor:
         nominal_delay: int = 0,
     ):
         self.controller = controller
+        self._st = np.zeros(len(CLOCK_SLOTS))
         robot = controller.robot
         self.robot = robot
         self.dt = controller.dt
@@ -432,6 +183,9 @@ class SafetySupervisor:
         self.watchdog = Watchdog(self.dt if budget is None else budget)
         self.q_ref = robot.posture()
         self._jit = kernels.resolve(controller.jit)
+        self._st[CLOCK_SLOTS.index("dt")] = self.dt
+        self._st[CLOCK_SLOTS.index("n")] = robot.n
+        self._st[CLOCK_SLOTS.index("channels")] = self.forces._prev_a.size
         self.safe_state: dict[str, Any] | None = None
         self.t_prev: float | None = None
         self.elapsed = self.dt
@@ -441,6 +195,10 @@ class SafetySupervisor:
         self.last_controller_s = 0.0
         self._alpha: float | None = None
         self._alpha_age = 0
+        # the clock's and the monitors' state packed in one array (`safety_tick.LAYOUT`)
+        self._S = pack([(getattr(self, owner) if owner else self, name) for owner, name in LAYOUT])
+        self._fused = self._jit and all(m._jit for m in (
+            self.limit_cycle, self.latency, self.encoders, self.forces))
 
     # ------------------------------------------------------------------------------------
     def reset(self, state: RobotState, t: float | None = None, **controller_reset: Any) -> None:
@@ -460,6 +218,14 @@ class SafetySupervisor:
         self.late_ticks = 0
         self._alpha = None
 
+    def packed_state(self) -> tuple[np.ndarray, dict[str, int]]:
+        """The packed state (`safety_tick.LAYOUT`, read-only for callers) and where in it the
+        clock's elapsed time [s], the fall detector's tilt [rad] and CoM outside [m] are."""
+        at = {"elapsed": _OFF[("", "_st")] + CLOCK_SLOTS.index("elapsed")}
+        for name in ("tilt", "com_outside"):
+            at[name] = _OFF[("fall", "_st")] + FALL_SLOTS.index(name)
+        return self._S, at
+
     @property
     def in_safe_state(self) -> bool:
         return self.safe_state is not None
@@ -475,12 +241,17 @@ class SafetySupervisor:
 
     def _alpha_now(self) -> float | None:
         kin = self.controller.kin
-        try:  # Python floats: NumPy's arithmetic on them, sooner than on its scalars
-            c = kin.com().tolist()
-            pl = kin.sole_pose("left")[1].tolist()
-            pr = kin.sole_pose("right")[1].tolist()
+        try:
+            c = kin.com()
+            pl = kin.sole_pose("left")[1]
+            pr = kin.sole_pose("right")[1]
         except WbcError:  # kinematics not updated yet
             return None
+        if self._jit and c.dtype is _F8 and pl.dtype is _F8 and pr.dtype is _F8:
+            share = load_share(c, pl, pr)  # the same arithmetic in one call
+            return None if share < 0.0 else share
+        # Python floats: NumPy's arithmetic on them, sooner than on its scalars
+        c, pl, pr = c.tolist(), pl.tolist(), pr.tolist()
         dx, dy = pl[0] - pr[0], pl[1] - pr[1]
         n2 = dx * dx + dy * dy
         if n2 <= 0:
@@ -496,10 +267,91 @@ class SafetySupervisor:
         """
         c0 = time.perf_counter()
         t = state.t if t is None else float(t)
-        if self.t_prev is None:
+        if not self._st[_HAS_T_PREV]:  # `t_prev` is None
             self.reset(state, t)
         log = self.faults
-        # 1. the clock
+        q, forces = state.q, state.forces
+        alpha: Any = _UNSET
+        pre = 0
+        if (self._fused and self.checks and self.safe_state is None and type(echo) is np.ndarray
+                and type(q) is np.ndarray and type(forces) is dict and not self.forces._causes):
+            fl, fr = forces.get("left"), forces.get("right")
+            if (type(fl) is np.ndarray and type(fr) is np.ndarray and fl.dtype is _F8
+                    and fr.dtype is _F8 and q.dtype is _F8 and echo.dtype is _F8 and fl.ndim == 1
+                    and fr.ndim == 1 and q.ndim == 1 and echo.ndim == 1):
+                # 1.-4. in one call (`pre_tick`) when nothing is to report; else the reference
+                age, alpha = self._alpha_age + 1, self._alpha  # `_alpha_kin`, inline
+                if age < 5 and alpha is not None:
+                    self._alpha_age = age
+                else:
+                    self._alpha_age = 0
+                    alpha = self._alpha = self._alpha_now()
+                pre = pre_tick(self._S, t, q, echo, fl, fr, math.nan if alpha is None else alpha)
+        if pre:
+            if pre & PRE_CLOCK_CLEAR:
+                log.clear(t, "tick_late", "clock")
+            if pre & PRE_LATENCY_CLEAR and log.active:
+                log.clear(t, "control_delay", "command")
+                log.clear(t, "command_mismatch", "command")
+            encoders = self.encoders
+            if pre & PRE_NOISE_CHECK:
+                encoders._check_noise(t, encoders.noise_worst)
+            q = encoders.output() if pre & PRE_NOISE_CHECK else encoders.accepted  # not filtering
+            forces = self.forces.quiet_result(forces, 2 if pre & PRE_FORCE_NEGATIVE else 1)
+        else:
+            if not self._inputs_reference(t, c0):
+                return self.q_ref
+            if self.checks:
+                if echo is not None:
+                    self.latency.update(t, echo)
+                q = self.encoders.update(t, q)
+                if alpha is _UNSET:
+                    alpha = self._alpha_kin()
+                forces = self.forces.update(t, forces, alpha, upright=self.fall.tilt < 0.3)
+        if self.gate is not None:
+            off_faults = self.off_faults
+            off = bool(log.active) and any(
+                kind in off_faults or (kind == "control_delay" and self.latency.beyond_margin)
+                for kind, _ in log.active)
+            self.gate.target = 0.0 if off else 1.0
+        # 5. the controller
+        c1 = time.perf_counter()
+        q_ref = self.controller.step(t, q, forces)
+        self.last_controller_s = time.perf_counter() - c1
+        info = self.controller.info
+        zmp = info.zmp
+        plain = (self._jit and type(q_ref) is np.ndarray and q_ref.dtype == _F8
+                 and q_ref.ndim == 1 and q_ref.shape == self.q_ref.shape)
+        post = 0
+        if plain and self._fused and self.checks and zmp is not None and (
+                type(zmp.zmp_left) is np.ndarray and type(zmp.zmp_right) is np.ndarray):
+            # the command check, the limit cycle, the fall detector's count and the command
+            # sent, in one call (`post_tick`); what it returns 0 for, the reference path does
+            post = post_tick(self._S, q_ref, self.q_ref, self.latency._sent, zmp.zmp_left,
+                             zmp.zmp_right, zmp.left_valid, zmp.right_valid, zmp.w_left,
+                             zmp.w_right)
+        if post:
+            for code in info.faults:
+                self._controller_fault(t, code)
+            if post & (POST_LC_OPEN | POST_LC_CLEAR):
+                self.limit_cycle.note(t, 1 if post & POST_LC_OPEN else 2)
+            reason = (self.fall.check(self.controller.kin, state.gyro, state.accel)
+                      if post & POST_FALL_CHECK else None)
+        else:
+            reason = self._post_reference(t, q_ref, plain, state)
+        if reason is not None:
+            self.safe_state = {"time_s": round(t, 6), "reason": reason, "action": SAFE_STATE_ACTION}
+            log.report(t, "fall_detected", "robot", reason, SAFE_STATE_ACTION)
+        if self.checks and not post:
+            self.latency.sent(self.q_ref)
+        self.last_tick_s = elapsed = time.perf_counter() - c0  # `_finish`, inline
+        self.watchdog.note(t, elapsed)
+        return self.q_ref
+
+    def _inputs_reference(self, t: float, c0: float) -> bool:
+        """The clock of `step` (what `pre_tick` does for it); False in the safe state (the
+        tick is over)."""
+        log = self.faults
         elapsed = t - self.t_prev
         self.elapsed = elapsed
         self.t_prev = t
@@ -517,49 +369,31 @@ class SafetySupervisor:
                 log.clear(t, "tick_late", "clock")
         if self.safe_state is not None:
             self._finish(t, c0)
-            return self.q_ref
-        # 2.-4. inputs
-        q, forces = state.q, state.forces
-        if self.checks:
-            if echo is not None:
-                self.latency.update(t, echo)
-            q = self.encoders.update(t, q)
-            forces = self.forces.update(t, forces, self._alpha_kin(), upright=self.fall.tilt < 0.3)
-        if self.gate is not None:
-            off_faults = self.off_faults
-            off = bool(log.active) and any(
-                kind in off_faults or (kind == "control_delay" and self.latency.beyond_margin)
-                for kind, _ in log.active)
-            self.gate.target = 0.0 if off else 1.0
-        # 5. the controller
-        c1 = time.perf_counter()
-        q_ref = self.controller.step(t, q, forces)
-        self.last_controller_s = time.perf_counter() - c1
-        copied = -1
-        if self._jit and type(q_ref) is np.ndarray and q_ref.dtype == _F8 and q_ref.ndim == 1 and (
-                q_ref.shape == self.q_ref.shape):
-            copied = copy_finite(q_ref, self.q_ref)
+            return False
+        return True
+
+    def _controller_fault(self, t: float, code: str) -> None:
+        self.faults.report(t, code, "controller", "reported by WholeBodyController.step",
+                           "previous command held" if code.startswith("encoder") else "Δq = 0")
+
+    def _post_reference(self, t: float, q_ref: np.ndarray, plain: bool, state: RobotState
+                        ) -> str | None:
+        """What `post_tick` does, by the monitors' own methods: the command check, the
+        controller's faults, the limit cycle, the fall detector; returns the fall's reason."""
+        copied = copy_finite(q_ref, self.q_ref) if plain else -1
         if copied < 0:  # the reference check
             copied = math.isfinite(q_ref.sum())
             if copied:
                 self.q_ref[:] = q_ref
         if not copied:
-            log.report(t, "command_nonfinite", "controller", "the controller produced NaN/inf",
-                       "previous command held")
+            self.faults.report(t, "command_nonfinite", "controller",
+                               "the controller produced NaN/inf", "previous command held")
         for code in self.controller.info.faults:
-            log.report(t, code, "controller", "reported by WholeBodyController.step",
-                       "previous command held" if code.startswith("encoder") else "Δq = 0")
+            self._controller_fault(t, code)
         if self.checks:
             self.limit_cycle.update(t, self.controller.info.zmp)
         # 6. falls
-        reason = self.fall.update(self.controller.kin, state.gyro, state.accel)
-        if reason is not None:
-            self.safe_state = {"time_s": round(t, 6), "reason": reason, "action": SAFE_STATE_ACTION}
-            log.report(t, "fall_detected", "robot", reason, SAFE_STATE_ACTION)
-        if self.checks:
-            self.latency.sent(self.q_ref)
-        self._finish(t, c0)
-        return self.q_ref
+        return self.fall.update(self.controller.kin, state.gyro, state.accel)
 
     def _finish(self, t: float, c0: float) -> None:
         self.last_tick_s = time.perf_counter() - c0

@@ -15,7 +15,17 @@ from wbc import kernels
 from wbc.controller import compiled as controller_kernels
 from wbc.controller.safety import SafetySupervisor
 from wbc.scenarios import metrics
-from wbc.scenarios.compiled import PAIRWISE_FROM, REC_COLUMNS, norm_mode, positive_sum, record_tick
+from wbc.scenarios.compiled import (
+    LOG_ROW_COLS,
+    PAIRWISE_FROM,
+    REC_COLUMNS,
+    log_row,
+    norm_mode,
+    positive_sum,
+    record_tick,
+    record_tick_shared,
+    shared_zmp_buffer,
+)
 from wbc.scenarios.kind import ScenarioKind
 from wbc.scenarios.log import RunLog
 from wbc.scenarios.loop import build_loop
@@ -104,7 +114,6 @@ def run_scenario(
     hooks = loop.hooks
     # the fall test of the tick (the simulation's own, unless the kind has its own)
     fallen = sim.fell if type(kind).fell is ScenarioKind.fell else partial(kind.fell, loop)
-    check_tol = 1e-12
     # the log's column indices, looked up once
     c_q, c_qref = 1, 1 + n
     c_com, c_com_ref, c_com_err = ix["com_x"], ix["com_ref_x"], ix["com_err"]
@@ -118,8 +127,19 @@ def run_scenario(
     # the record, the norms and the command check in one compiled call per tick
     fused = compiled and com_e.shape == (3,) and feet_e.shape == (6,) and norm_mode() is not None
     fma = bool(norm_mode()) if fused else False
-    cmd = np.vstack([lower, upper, max_step, q_prev])  # `record_tick`'s command-check rows
+    check_tol = 1e-12
+    # `record_tick`'s command-check rows, then `record_tick_shared`'s tolerance and norm mode
+    cmd = np.vstack([lower, upper, max_step, q_prev, np.zeros(n)])
+    cmd[4, :2] = check_tol, fma
+    z_shared, z_buf = None, _NAN2  # the shared ZMP measurement and its buffer, once checked
     nan2 = (math.nan, math.nan)
+    # `log_row`'s column starts and the supervisor's state it reads (compiled runs)
+    packed, s_at = supervisor.packed_state()
+    starts = {"n": n, "q": c_q, "qref": c_qref, "com": c_com, "com_ref": c_com_ref,
+              "com_err": c_com_err, "zmp_left": c_zl, "push": c_push, "s_elapsed": s_at["elapsed"],
+              "s_tilt": s_at["tilt"], "s_com_outside": s_at["com_outside"]}
+    row_cols = np.array([starts[name] for name in LOG_ROW_COLS], dtype=np.int64)
+    row_arrays = type(com_task.injection) is np.ndarray and com_task.injection.shape == (3,)
     faults_active = supervisor.faults.active
     perf_ns = time.perf_counter_ns
     hypot, sqrt = math.hypot, math.sqrt
@@ -128,9 +148,10 @@ def run_scenario(
     k = 0
     done = 0
     t = 0.0
+    t_end = scenario.duration - 0.5 * dt
     while k < ticks:
         t = sim.time - t_start
-        if t > scenario.duration - 0.5 * dt:
+        if t > t_end:
             break
         state = bot.read()
         for hook in hooks:
@@ -139,7 +160,13 @@ def run_scenario(
         q_ref = supervisor.step(state, t, sim.q_ref if checks else None)
         tick = (perf_ns() - c0) * 1e-3
         zmp = ctrl.info.zmp
-        if fused:
+        if fused and zmp is not None and (zmp is z_shared or _shares(zmp)):
+            if zmp is not z_shared:
+                z_shared, z_buf = zmp, shared_zmp_buffer(zmp)
+            finite, bad, ce, fp, fo = record_tick_shared(
+                rec, k, t, tick, supervisor.last_controller_s * 1e6, q_ref, cmd, com_e, feet_e,
+                z_buf, zmp.valid + 2 * zmp.left_valid + 4 * zmp.right_valid)
+        elif fused:
             if zmp is None:
                 finite, bad, ce, fp, fo = record_tick(
                     rec, k, t, tick, supervisor.last_controller_s * 1e6, q_ref, cmd, check_tol, com_e,
@@ -178,30 +205,50 @@ def run_scenario(
         bot.step()
         if recorder is not None:
             recorder.capture()
-        info = ctrl.info
         sim.pad_loads(pads[k])
         if k % log_every == 0:
+            info = ctrl.info
             row = log.row()
-            row[0] = t
-            row[c_q : c_q + n] = state.q
-            row[c_qref : c_qref + n] = q_ref
-            row[c_com : c_com + 3] = ctrl.kin.com()
-            row[c_com_ref : c_com_ref + 3] = com_task.desired
-            inj = com_task.injection
-            row[c_com_err : c_feet_ori + 1] = (ce, inj[0], inj[1], fp, fo)
-            if zmp is not None:
-                r = rec[k]
-                row[c_zl : c_zvalid + 1] = (r[9], r[10], r[11], r[12], zmp.w_left, zmp.w_right,
-                                            zmp.alpha, r[6], r[7], float(zmp.valid))
-            push = sim.pushing()
-            forces, dropped = state.forces, forces_check.dropped
-            row[c_push : c_push_end] = (
-                push[0], push[1], sim.torso_height(), sim.torso_tilt(), tick,
-                float(info.saturated), 1000.0 * supervisor.elapsed, _load(forces.get("left"), compiled),
-                _load(forces.get("right"), compiled), float(dropped["left"]), float(dropped["right"]),
-                gate.scale if gate is not None else math.nan, len(faults_active), fall.tilt,
-                fall.com_outside, float(supervisor.safe_state is not None),
-                float(supervisor.last_tick_s > supervisor.watchdog.budget))
+            forces = state.forces
+            fl, fr = forces.get("left"), forces.get("right")
+            if (compiled and _small(fl) and _small(fr) and row_arrays
+                    and type(com_task.desired) is np.ndarray):  # the arrays' columns in one call
+                push, dropped = sim.pushing(), forces_check.dropped
+                row[c_push : c_push_end] = (
+                    push[0], push[1], sim.torso_height(), sim.torso_tilt(), tick,
+                    float(info.saturated), 0.0, 0.0, 0.0, float(dropped["left"]),
+                    float(dropped["right"]), gate.scale if gate is not None else math.nan,
+                    len(faults_active), 0.0, 0.0, float(supervisor.safe_state is not None),
+                    float(supervisor.last_tick_s > supervisor.watchdog.budget))
+                if zmp is None:
+                    log_row(row, row_cols, rec, k, state.q, q_ref, ctrl.kin.com(),
+                            com_task.desired, com_task.injection, fl, fr, packed, False,
+                            math.nan, math.nan, math.nan)
+                else:
+                    log_row(row, row_cols, rec, k, state.q, q_ref, ctrl.kin.com(),
+                            com_task.desired, com_task.injection, fl, fr, packed, True,
+                            zmp.w_left, zmp.w_right, zmp.alpha)
+            else:
+                row[0] = t
+                row[c_q : c_q + n] = state.q
+                row[c_qref : c_qref + n] = q_ref
+                row[c_com : c_com + 3] = ctrl.kin.com()
+                row[c_com_ref : c_com_ref + 3] = com_task.desired
+                inj = com_task.injection
+                row[c_com_err : c_feet_ori + 1] = (ce, inj[0], inj[1], fp, fo)
+                if zmp is not None:
+                    r = rec[k]
+                    row[c_zl : c_zvalid + 1] = (r[9], r[10], r[11], r[12], zmp.w_left, zmp.w_right,
+                                                zmp.alpha, r[6], r[7], float(zmp.valid))
+                push = sim.pushing()
+                forces, dropped = state.forces, forces_check.dropped
+                row[c_push : c_push_end] = (
+                    push[0], push[1], sim.torso_height(), sim.torso_tilt(), tick,
+                    float(info.saturated), 1000.0 * supervisor.elapsed, _load(forces.get("left"), compiled),
+                    _load(forces.get("right"), compiled), float(dropped["left"]), float(dropped["right"]),
+                    gate.scale if gate is not None else math.nan, len(faults_active), fall.tilt,
+                    fall.com_outside, float(supervisor.safe_state is not None),
+                    float(supervisor.last_tick_s > supervisor.watchdog.budget))
             if kind_columns:
                 kind.log_row(loop, row, ix)
         k += 1
@@ -215,7 +262,7 @@ def run_scenario(
         if fallen():
             fall_time = t
             break
-        if supervisor.in_safe_state:
+        if supervisor.safe_state is not None:  # `in_safe_state`
             # keep simulating a while to show what the safe state does, then stop
             safe_until = t + SAFE_STATE_WATCH if safe_until is None else safe_until
             if t >= safe_until:
@@ -229,7 +276,8 @@ def run_scenario(
         np.ascontiguousarray(rec[:, i]) for i in range(6))
     zmp_feet = np.ascontiguousarray(rec[:, _REC["zmp_left_x"]:])
     # the weighted ZMP error's norm (NaN: not valid), as math.hypot gives it
-    zmp_err = np.array([hypot(x, y) if v else math.nan for x, y, v in rec[:, 6:9].tolist()])
+    zmp_err = np.array(list(map(hypot, rec[:, 6].tolist(), rec[:, 7].tolist())), dtype=float)
+    zmp_err[rec[:, 8] == 0.0] = math.nan  # the record's flag is 0.0 or 1.0
     # each foot's true load [N]: the sum of its pads, as `MujocoRobot.foot_loads` sums them
     loads = np.stack([pads[:, :n_left].sum(axis=1), pads[:, n_left:].sum(axis=1)], axis=1)
     if recorder is not None:
@@ -257,6 +305,17 @@ SAFE_STATE_WATCH = 1.0
 _WARMUP_TICKS = 10
 """Ticks left out of the real-time factor: the first ones compile numba's kernels on a fresh
 install (≈ 10 s, then cached on disk), which says nothing about the loop's speed."""
+
+
+def _small(f: Any) -> bool:
+    """A foot's readings `log_row` sums (as `_load` would with its compiled sum)."""
+    return (type(f) is np.ndarray and f.dtype == _F8 and f.ndim == 1
+            and f.shape[0] < PAIRWISE_FROM)
+
+
+def _shares(zmp: Any) -> bool:
+    """Whether ``zmp``'s arrays are views of one buffer (`shared_zmp_buffer`)."""
+    return shared_zmp_buffer(zmp) is not None
 
 
 def _survived(summary: dict[str, Any]) -> bool:

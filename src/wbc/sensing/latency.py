@@ -6,8 +6,11 @@ from __future__ import annotations
 import numpy as np
 
 from wbc import kernels
-from wbc.sensing.compiled import echo_lag
+from wbc.sensing.compiled import LATENCY_SLOTS, echo_lag
 from wbc.sensing.faultlog import FaultLog
+from wbc.sensing.state import OptionalSlot, Slot
+
+_SLOT = LATENCY_SLOTS.index
 
 DELAY_FALLBACK = ("ZMP regulator faded out (the delay exceeds the margin its gains were "
                   "designed for: it would oscillate)")
@@ -22,8 +25,19 @@ class LatencyMonitor:
     ticks beyond ``expected`` the ZMP regulator is designed to stand (its ``delay_margin``): a
     delay within it is reported but needs no fallback (`beyond_margin` stays False). jit: the
     history search in one compiled call (`wbc.sensing.compiled.echo_lag`; None: when numba is
-    available), the same lag as the NumPy path.
+    available), the same lag as the NumPy path. The ring's position and count live in the
+    state array ``_st`` (`LATENCY_SLOTS`), for the supervisor's compiled tick.
     """
+
+    _head = Slot(_SLOT("head"), int)
+    _count = Slot(_SLOT("count"), int)
+    _tick = Slot(_SLOT("tick"), int)
+    lag = OptionalSlot(_SLOT("lag"), _SLOT("has_lag"), int)
+    #: the largest lag since a delay was detected (None: no delay detected)
+    worst = OptionalSlot(_SLOT("worst"), _SLOT("has_worst"), int)
+    _late = Slot(_SLOT("late"), int)
+    _lost = Slot(_SLOT("lost"), int)
+    _ok = Slot(_SLOT("ok"), int)
 
     def __init__(
         self,
@@ -46,12 +60,15 @@ class LatencyMonitor:
         self.excess = int(excess)
         self.confirm = int(confirm)
         self.tol = float(tol)
+        self._st = np.zeros(len(LATENCY_SLOTS))
+        for name in ("depth", "expected", "excess", "tol"):
+            self._st[_SLOT(name)] = getattr(self, name)
+        self._st[_SLOT("every")] = self.EVERY
         self._sent = np.zeros((self.depth, self.n))
         self._count = 0
         self._head = -1
-        self.lag: int | None = None
-        #: the largest lag since a delay was detected (None: no delay detected)
-        self.worst: int | None = None
+        self.lag = None
+        self.worst = None
         self._tick = 0
         self._late = 0
         self._lost = 0
