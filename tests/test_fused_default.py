@@ -188,3 +188,40 @@ def test_a_planned_com_acceleration_and_single_support(robot):
             assert ctrl.info.timings_ns["limits"] == 0
         runs.append(np.array(out))
     assert np.abs(runs[0] - runs[1]).max() <= TOL
+
+
+def test_a_target_set_every_tick_is_refilled_not_repacked(robot, monkeypatch):
+    """A walk turns the pelvis target every tick (`FrameTask.set_target` copies): the fused
+    tick copies the new values into the arrays it packed instead of packing again, with the
+    ordinary tick's commands; a target of another shape still repacks."""
+    packs = []
+    original = FusedDefaultTick._pack_default
+    monkeypatch.setattr(FusedDefaultTick, "_pack_default",
+                        lambda self, *a: packs.append(1) or original(self, *a))
+    runs = []
+    for use in (True, False):
+        ctrl = _build(robot, True)
+        if not use:
+            ctrl._fused = None
+        rng = np.random.default_rng(4)
+        q = robot.posture()
+        ctrl.reset(q)
+        pelvis = next(t for t in ctrl.tasks if type(t) is FrameTask and t.frame == "pelvis")
+        R0 = None
+        out = []
+        for k in range(400):
+            q = ctrl.step(k * 1e-3, q + 1e-3 * rng.standard_normal(robot.n),
+                          _forces(robot, rng, k, "both")).copy()
+            R0 = pelvis.R_desired.copy() if R0 is None else R0
+            yaw = 0.3 * k / 400
+            Rz = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0],
+                           [0.0, 0.0, 1.0]])
+            velocity = np.zeros(pelvis.dim)
+            velocity[-1] = 0.75
+            pelvis.set_target(rotation=Rz @ R0, velocity=velocity)
+            out.append(np.concatenate([q, ctrl.info.dq, pelvis.error]))
+        runs.append(np.array(out))
+        if use:
+            assert ctrl.info.timings_ns["limits"] == 0  # fused to the end
+            assert len(packs) <= 2  # the first tick's, not one per tick
+    assert np.abs(runs[0] - runs[1]).max() <= TOL

@@ -61,6 +61,23 @@ if TYPE_CHECKING:
 
 __all__ = ["FusedDefaultTick", "default_tick"]
 
+def _refill(task: object, packed: tuple) -> bool:
+    """A new target array of ``task`` (``set_target`` copies: a walk turning the pelvis sets
+    one every tick) copied into the packed one, which the task then holds again, instead of a
+    repack (≈ 150 µs); False if a new array is not of the packed one's shape and layout."""
+    for name, old in packed:
+        new = getattr(task, name)
+        if new is not old and not (new.shape == old.shape and new.dtype == _F64
+                                   and new.flags.c_contiguous):
+            return False
+    for name, old in packed:
+        new = getattr(task, name)
+        if new is not old:
+            old[...] = new
+            setattr(task, name, old)
+    return True
+
+
 class FusedDefaultTick(FusedPaperTick):
     """`default_tick` for a controller whose stack is a `RelativeFootPoseTask`, a `ComTask`
     with a compiled `DelayRobustDamping` (gated or not), frame and posture tasks, and a
@@ -188,7 +205,10 @@ class FusedDefaultTick(FusedPaperTick):
                     or task.lead != lead):
                 if task.p_desired is None or task.R_desired is None:
                     return None
-                stale = True
+                if not (task._gain is gain and task.lead == lead
+                        and _refill(task, (("R_desired", R_d), ("p_desired", p_d),
+                                           ("velocity", velocity)))):
+                    stale = True
         for task, desired, gain in self._postures:
             if task._weight != 1.0 or task._max_step is not None:
                 return None
