@@ -1,6 +1,6 @@
 """Single support and walking on the default (realistic) plant: the issue's targets, measured.
 
-    python experiments/walking.py            # ≈ 25 minutes on 2 cores
+    python experiments/walking.py            # ≈ 30 minutes on 2 cores
     python experiments/walking.py --quick    # one-leg stands and the straight walks only
 
 Runs (each a `wbc run` scenario through the public API, two at a time):
@@ -74,6 +74,11 @@ def cases(quick: bool) -> dict[str, Scenario]:
         for length in (0.05, 0.06, 0.07, 0.08):
             out[f"speed: {length:.2f} m at {step_time:.1f} s"] = walk(
                 steps=8, step_length=length, step_time=step_time)
+    for step_time, length, steps in ((0.3, 0.05, 8), (0.35, 0.05, 8), (0.45, 0.07, 8),
+                                     (0.45, 0.08, 8), (0.55, 0.06, 8), (0.65, 0.06, 8),
+                                     (0.4, 0.06, 12), (0.5, 0.08, 12)):
+        out[f"speed: {length:.2f} m at {step_time:.2f} s, {steps} steps"] = walk(
+            steps=steps, step_length=length, step_time=step_time)
     return out
 
 
